@@ -20,7 +20,7 @@ from sensorfish.fields import analytic
 from sensorfish.fields.base import FLOW_SIZE
 from sensorfish.fields.grid import from_function
 from sensorfish.physics.body import MODEL_COEFFICIENTS, Fluid
-from sensorfish.physics.coefficients import coefficient_loads_into, coefficient_table_loads_into
+from sensorfish.physics.coefficients import N_VARIABLES, coefficient_loads_into, coefficient_table_loads_into
 from sensorfish.physics.rotation import random_quaternions, rotation_matrix
 from sensorfish.scenario import parse_scenario
 from sensorfish.tracking import kernel as tracker_kernel
@@ -164,7 +164,7 @@ def test_vehicle_body_model_carries_the_mass_properties_and_folds_the_controls()
     nu, _ = random_relative_states(np.random.default_rng(5), 50)
     for state in nu:
         loads = np.empty(6)
-        coefficient_table_loads_into(body.coefficient_terms, state, np.zeros(0), loads)
+        coefficient_table_loads_into(body.coefficient_terms, state, np.zeros(0), loads, np.empty(N_VARIABLES))
         np.testing.assert_allclose(loads, model.hydrodynamic_loads(state, controls) + tau, rtol=1e-13, atol=1e-12)
     # each non-zero load component is a row; a zero deflection removes its rows
     rows = vehicle_body_model(model, controls=controls).coefficient_terms.shape[0]

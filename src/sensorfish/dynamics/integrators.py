@@ -11,7 +11,7 @@ import numpy as np
 from numba import njit
 
 from ..fields.base import FLOW_SIZE, STATUS_OK
-from .rhs import STATE_SIZE, rigid_body_rhs
+from .rhs import RHS_SCRATCH, STATE_SIZE, rigid_body_rhs_into
 
 STATUS_DIVERGED = 3
 STATUS_STEP_TOO_SMALL = 4
@@ -68,24 +68,24 @@ def check_state(state):
 
 
 @njit(cache=True)
-def rk4_step(t, state, dt, body, field, out, k1, k2, k3, k4, tmp, flow):
-    """One classical RK4 step from ``state`` into ``out``; returns a status."""
-    status = rigid_body_rhs(t, state, body, field, k1, flow)
+def rk4_step(t, state, dt, body, field, out, k1, k2, k3, k4, tmp, flow, work):
+    """One classical RK4 step from ``state`` into ``out``; returns a status. ``work``: RHS scratch."""
+    status = rigid_body_rhs_into(t, state, body, field, k1, flow, work)
     if status != STATUS_OK:
         return status
     for i in range(STATE_SIZE):
         tmp[i] = state[i] + 0.5 * dt * k1[i]
-    status = rigid_body_rhs(t + 0.5 * dt, tmp, body, field, k2, flow)
+    status = rigid_body_rhs_into(t + 0.5 * dt, tmp, body, field, k2, flow, work)
     if status != STATUS_OK:
         return status
     for i in range(STATE_SIZE):
         tmp[i] = state[i] + 0.5 * dt * k2[i]
-    status = rigid_body_rhs(t + 0.5 * dt, tmp, body, field, k3, flow)
+    status = rigid_body_rhs_into(t + 0.5 * dt, tmp, body, field, k3, flow, work)
     if status != STATUS_OK:
         return status
     for i in range(STATE_SIZE):
         tmp[i] = state[i] + dt * k3[i]
-    status = rigid_body_rhs(t + dt, tmp, body, field, k4, flow)
+    status = rigid_body_rhs_into(t + dt, tmp, body, field, k4, flow, work)
     if status != STATUS_OK:
         return status
     for i in range(STATE_SIZE):
@@ -108,11 +108,12 @@ def integrate_rk4(body, field, state0, t0, dt, n_steps, save_every, out_states):
     k4 = np.empty(STATE_SIZE)
     tmp = np.empty(STATE_SIZE)
     flow = np.empty(FLOW_SIZE)
+    work = np.empty(RHS_SCRATCH)
     out_states[0, :] = state
     saved = 1
     t = t0
     for step in range(n_steps):
-        status = rk4_step(t, state, dt, body, field, new, k1, k2, k3, k4, tmp, flow)
+        status = rk4_step(t, state, dt, body, field, new, k1, k2, k3, k4, tmp, flow, work)
         if status != STATUS_OK:
             return status, saved, t
         state[:] = new
@@ -124,7 +125,7 @@ def integrate_rk4(body, field, state0, t0, dt, n_steps, save_every, out_states):
 
 
 @njit(cache=True)
-def dopri5_step(t, state, h, k_first, body, field, stages, y_new, y_err, tmp, flow):
+def dopri5_step(t, state, h, k_first, body, field, stages, y_new, y_err, tmp, flow, work):
     """One Dormand-Prince step (FSAL: ``k_first`` is f(t, state)); fills stages[6] = f(t+h, y_new)."""
     for i in range(STATE_SIZE):
         stages[0, i] = k_first[i]
@@ -137,7 +138,7 @@ def dopri5_step(t, state, h, k_first, body, field, stages, y_new, y_err, tmp, fl
         if s == 6:
             for i in range(STATE_SIZE):
                 y_new[i] = tmp[i]
-        status = rigid_body_rhs(t + _C[s] * h, tmp, body, field, stages[s], flow)
+        status = rigid_body_rhs_into(t + _C[s] * h, tmp, body, field, stages[s], flow, work)
         if status != STATUS_OK:
             return status
     for i in range(STATE_SIZE):
@@ -183,10 +184,11 @@ def integrate_dopri5(body, field, state0, output_times, rtol, atol, h_initial, h
     tmp = np.empty(STATE_SIZE)
     k_first = np.empty(STATE_SIZE)
     flow = np.empty(FLOW_SIZE)
+    work = np.empty(RHS_SCRATCH)
     t = output_times[0]
     out_states[0, :] = state
     saved = 1
-    status = rigid_body_rhs(t, state, body, field, k_first, flow)
+    status = rigid_body_rhs_into(t, state, body, field, k_first, flow, work)
     if status != STATUS_OK:
         return status, saved, 0
     h = h_initial
@@ -202,7 +204,7 @@ def integrate_dopri5(body, field, state0, output_times, rtol, atol, h_initial, h
             final = True
         if steps >= max_steps:
             return STATUS_MAX_STEPS, saved, steps
-        status = dopri5_step(t, state, h, k_first, body, field, stages, y_new, y_err, tmp, flow)
+        status = dopri5_step(t, state, h, k_first, body, field, stages, y_new, y_err, tmp, flow, work)
         steps += 1
         if status != STATUS_OK:
             if h > h_min * 1e3:

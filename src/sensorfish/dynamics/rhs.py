@@ -37,19 +37,19 @@ from ..fields.base import FLOW_DVDT, FLOW_DVORTICITY_DT, FLOW_GRADIENT, FLOW_VOR
 from ..fields.sampling import sample_flow
 from ..physics.added_mass import added_mass_coriolis_into
 from ..physics.body import MODEL_COEFFICIENTS, MODEL_LOW_RE, SHAPE_CYLINDER, SHAPE_SPHERE
-from ..physics.coefficients import coefficient_table_loads_into
+from ..physics.coefficients import N_VARIABLES, coefficient_table_loads_into
 from ..physics.drag import (axial_drag_speed_factor, cylinder_drag_speed_factor, disk_friction_moment,
                             roll_friction_torque_per_length, sphere_drag_speed_factor)
 from ..physics.hydrostatics import hydrostatic_into
 from ..physics.lift import hoerner_lift_into
-from ..physics.low_re import harper_chang_lift_into, jeffery_torque_into
+from ..physics.low_re import HARPER_CHANG_SCRATCH, harper_chang_lift_into, jeffery_torque_into
 from ..physics.rigid_body import rigid_body_coriolis_into
-from ..physics.rotation import quaternion_rate, rotation_matrix
+from ..physics.rotation import quaternion_rate, rotation_matrix_into
 
 STATE_SIZE = 13
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def flow_angular_velocity_into(gradient, out):
     """omega = 1/2 curl V from the gradient dV_i/dx_j (seed 001 eq. 3.3)."""
     out[0] = 0.5 * (gradient[2, 1] - gradient[1, 2])
@@ -60,7 +60,7 @@ def flow_angular_velocity_into(gradient, out):
 # Small dense products written as loops: inside a kernel called millions of times, BLAS calls
 # and temporary arrays cost more than the arithmetic.
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def mat_vec_into(M, x, out):
     for i in range(M.shape[0]):
         acc = 0.0
@@ -69,7 +69,7 @@ def mat_vec_into(M, x, out):
         out[i] = acc
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def mat_t_vec_into(M, x, out):
     for i in range(M.shape[1]):
         acc = 0.0
@@ -78,7 +78,7 @@ def mat_t_vec_into(M, x, out):
         out[i] = acc
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def rotate_tensor_into(Q, G, out):
     """out = Q G Q^T (a tensor from inertial to body axes, seed 001 eq. 3.7)."""
     for i in range(3):
@@ -90,14 +90,14 @@ def rotate_tensor_into(Q, G, out):
             out[i, j] = acc
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def cross_into(a, b, out):
     out[0] = a[1] * b[2] - a[2] * b[1]
     out[1] = a[2] * b[0] - a[0] * b[2]
     out[2] = a[0] * b[1] - a[1] * b[0]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def high_re_drag_into(body, velocity_rel, omega_rel, gradient_body, out):
     """Axial drag (eq. 3.36), strip-integrated cross-flow drag (eq. 3.38-3.40) and roll friction.
 
@@ -150,22 +150,34 @@ def high_re_drag_into(body, velocity_rel, omega_rel, gradient_body, out):
         out[3] += disk_friction_moment(omega_rel[0], 0.5 * body.diameter, rho, body.viscosity)
 
 
-# scratch layout of rigid_body_rhs (one allocation per call)
-_Q, _GB, _GE, _VG = 0, 9, 18, 27                       # 3x3 blocks
+# scratch layout of rigid_body_rhs_into (the caller owns it: no allocation per call)
+_Q, _GB, _SB, _VG = 0, 9, 18, 27                       # 3x3 blocks
 _VB, _WE, _WB, _T1, _T2, _T3 = 36, 39, 42, 45, 48, 51  # 3-vectors
 _NU, _NUR, _NUF, _TAU, _PART, _NUDOT = 54, 60, 66, 72, 78, 84  # 6-vectors
-_SCRATCH = 90
+_EXTRA = 90  # the low-Re shear lift's or the coefficient table's own scratch
+RHS_SCRATCH = _EXTRA + max(HARPER_CHANG_SCRATCH, N_VARIABLES)
 
 
 @njit(cache=True)
 def rigid_body_rhs(t, state, body, field, deriv, flow):
     """Fill ``deriv`` (13) with d(state)/dt; ``flow`` is scratch of length FLOW_SIZE. Returns a status."""
+    return rigid_body_rhs_into(t, state, body, field, deriv, flow, np.empty(RHS_SCRATCH))
+
+
+@njit(cache=True, _nrt=False)
+def rigid_body_rhs_into(t, state, body, field, deriv, flow, work):
+    """``rigid_body_rhs`` with caller-owned scratch ``work`` (RHS_SCRATCH), for the integrators' loops.
+
+    Compiled without reference counting (``_nrt=False``; it allocates nothing, and its helpers
+    are inlined into it): otherwise every call increfs and decrefs each array of its
+    arguments (the body and field tuples hold over twenty), atomic updates that perf showed
+    to be about two thirds of its time.
+    """
     status = sample_flow(field, state[0:3], t, flow)
     if status != STATUS_OK:
         for i in range(STATE_SIZE):
             deriv[i] = np.nan
         return status
-    work = np.empty(_SCRATCH)
     Q = work[_Q:_Q + 9].reshape((3, 3))
     G_b = work[_GB:_GB + 9].reshape((3, 3))
     G_e = flow[FLOW_GRADIENT:FLOW_GRADIENT + 9].reshape((3, 3))
@@ -177,7 +189,7 @@ def rigid_body_rhs(t, state, body, field, deriv, flow):
     e = state[3:7]
     v = state[7:10]
     w = state[10:13]
-    Q[:, :] = rotation_matrix(e)
+    rotation_matrix_into(e, Q)
 
     mat_vec_into(Q, flow[0:3], V_b)                                  # eq. 3.4
     rotate_tensor_into(Q, G_e, G_b)                                  # eq. 3.7
@@ -229,15 +241,18 @@ def rigid_body_rhs(t, state, body, field, deriv, flow):
         for i in range(3):
             tau[i] += drag_scale * body.translation_dyadic[i] * t1[i]
         harper_chang_lift_into(Q, body.translation_dyadic, body.semi_minor, body.viscosity,
-                               body.kinematic_viscosity, G_e, t1, t2)           # eqs. A.5-A.14
-        strain_b = 0.5 * (G_b + G_b.T)
+                               body.kinematic_viscosity, G_e, t1, t2, work[_EXTRA:])  # eqs. A.5-A.14
+        strain_b = work[_SB:_SB + 9].reshape((3, 3))
+        for i in range(3):
+            for j in range(3):
+                strain_b[i, j] = 0.5 * (G_b[i, j] + G_b[j, i])
         jeffery_torque_into(body.jeffery, body.aspect_ratio, strain_b, omega_b, w, t3)  # eq. A.17
         for i in range(3):
             tau[i] += t2[i]
             tau[3 + i] += t3[i]
     elif body.hydrodynamics == MODEL_COEFFICIENTS:
         # constant deflections are folded into the table's values, so no controls are passed
-        coefficient_table_loads_into(body.coefficient_terms, nu_r, work[0:0], part)   # seed 002 eq. 7
+        coefficient_table_loads_into(body.coefficient_terms, nu_r, work[0:0], part, work[_EXTRA:])  # seed 002 eq. 7
         for i in range(6):
             tau[i] += part[i]
     else:

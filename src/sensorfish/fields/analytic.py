@@ -37,15 +37,17 @@ from .base import (
 
 
 @njit(cache=True)
-def vorticity_gradient_from_hessian(hessian, out, offset):
-    """d(omega_i)/dx_l for omega = 1/2 curl V (seed 001 eq. 3.3).
+def add_vorticity_gradient_of_curvature(component, axis, curvature, out, offset):
+    """Add to d(omega_i)/dx_l (row-major 3x3 at ``out[offset:]``) the part from one second
+    derivative ``curvature = d^2 V_component / dx_axis^2``, omega = 1/2 curl V (seed 001 eq. 3.3).
 
-    ``hessian[k, j, l] = d^2 V_k / dx_j dx_l``; writes row-major 3x3 at ``out[offset:]``.
+    omega_i = 1/2 eps_ijk dV_k/dx_j, so d(omega_i)/dx_axis gains 1/2 eps_(i, axis, component)
+    times the curvature.
     """
-    for l in range(3):
-        out[offset + 0 * 3 + l] = 0.5 * (hessian[2, 1, l] - hessian[1, 2, l])
-        out[offset + 1 * 3 + l] = 0.5 * (hessian[0, 2, l] - hessian[2, 0, l])
-        out[offset + 2 * 3 + l] = 0.5 * (hessian[1, 0, l] - hessian[0, 1, l])
+    for i in range(3):
+        if i != axis and i != component and axis != component:
+            parity = 1.0 if (axis - i) % 3 == 1 else -1.0  # eps_(i, axis, component)
+            out[offset + 3 * i + axis] += 0.5 * parity * curvature
 
 
 @njit(cache=True)
@@ -70,9 +72,8 @@ def sample_analytic(kind, params, position, time, out):
             out[FLOW_VELOCITY + i] = params[5 + i]
         out[FLOW_VELOCITY + flow_axis] += peak * (1.0 - s * s)
         out[FLOW_GRADIENT + 3 * flow_axis + shear_axis] = -2.0 * peak * s / half_width
-        hessian = np.zeros((3, 3, 3))
-        hessian[flow_axis, shear_axis, shear_axis] = -2.0 * peak / (half_width * half_width)
-        vorticity_gradient_from_hessian(hessian, out, FLOW_VORTICITY_GRAD)
+        add_vorticity_gradient_of_curvature(flow_axis, shear_axis, -2.0 * peak / (half_width * half_width), out,
+                                            FLOW_VORTICITY_GRAD)
     elif kind == KIND_SIMPLE_SHEAR:
         rate = params[0]
         out[FLOW_VELOCITY + 0] = rate * position[1]

@@ -86,7 +86,7 @@ def strip_added_mass(x_nodes, weights, radius, density: float) -> np.ndarray:
     return M
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def added_mass_coriolis_into(M_A, nu_r, out):
     """Kirchhoff/Imlay velocity terms ``C_A(nu_r) nu_r`` including the Munk moment.
 

@@ -91,11 +91,18 @@ def coefficient_loads_into(term_axis, term_value, factor_variable, factor_power,
     ended by ``FACTOR_END``. Integer columns may be stored as floats (the packed table). ``nu_r`` (6) is the body velocity relative to the flow,
     ``controls`` (up to 4) the deflections dr, ds, db, da (rad). Loads act on the vehicle.
     """
+    coefficient_loads_scratch_into(term_axis, term_value, factor_variable, factor_power, factor_kind, nu_r, controls,
+                                   out, np.empty(N_VARIABLES))
+
+
+@njit(cache=True)
+def coefficient_loads_scratch_into(term_axis, term_value, factor_variable, factor_power, factor_kind, nu_r, controls,
+                                   out, variables):
+    """:func:`coefficient_loads_into` with caller-owned scratch ``variables`` (N_VARIABLES), no allocation."""
     for i in range(6):
         out[i] = 0.0
     if term_axis.shape[0] == 0:
         return
-    variables = np.empty(N_VARIABLES)
     coefficient_variables_into(nu_r, controls, variables)
     for t in range(term_axis.shape[0]):
         product = term_value[t]
@@ -108,12 +115,12 @@ def coefficient_loads_into(term_axis, term_value, factor_variable, factor_power,
 
 
 @njit(cache=True)
-def coefficient_table_loads_into(terms, nu_r, controls, out):
+def coefficient_table_loads_into(terms, nu_r, controls, out, variables):
     """:func:`coefficient_loads_into` on a table packed in one array (``BodyModel.coefficient_terms``).
 
     Row ``t``: ``[axis, value, kind_0, variable_0, power_0, kind_1, ...]`` (see TERM_* and
-    FACTOR_COLUMNS); integers stored as floats.
+    FACTOR_COLUMNS); integers stored as floats. ``variables``: scratch of length N_VARIABLES.
     """
-    coefficient_loads_into(terms[:, TERM_AXIS], terms[:, TERM_VALUE], terms[:, TERM_FACTORS + 1::FACTOR_COLUMNS],
-                           terms[:, TERM_FACTORS + 2::FACTOR_COLUMNS], terms[:, TERM_FACTORS::FACTOR_COLUMNS],
-                           nu_r, controls, out)
+    coefficient_loads_scratch_into(terms[:, TERM_AXIS], terms[:, TERM_VALUE], terms[:, TERM_FACTORS + 1::FACTOR_COLUMNS],
+                                   terms[:, TERM_FACTORS + 2::FACTOR_COLUMNS], terms[:, TERM_FACTORS::FACTOR_COLUMNS],
+                                   nu_r, controls, out, variables)

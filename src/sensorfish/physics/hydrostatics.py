@@ -5,7 +5,7 @@ from __future__ import annotations
 from numba import njit
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def hydrostatic_into(mass, displaced_mass, r_g, g_body, out):
     """Weight at the centre of mass and buoyancy at the origin, seed 001 eq. 3.19.
 

@@ -30,7 +30,7 @@ def default_lift_slope(length: float, diameter: float) -> float:
     return DEFAULT_LIFT_SLOPE_PER_LENGTH_RATIO * length / diameter
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def hoerner_lift_into(density, diameter, length, lift_slope, relative_velocity_body, out):
     """Body lift force and moment about the origin (eqs. 3.42-3.47, frame-converted) into ``out[0:6]``."""
     u, v, w = relative_velocity_body[0], relative_velocity_body[1], relative_velocity_body[2]

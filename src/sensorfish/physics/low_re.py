@@ -14,6 +14,7 @@ from numba import njit
 # Harper & Chang (1968) shear-lift matrices in the inertial frame, seed 001 eqs. A.7 and A.11
 HARPER_CHANG_DX = np.array([[0.0501, 0.0329, 0.0], [0.0182, 0.0173, 0.0], [0.0, 0.0, 0.0373]])
 HARPER_CHANG_DY = np.array([[0.0173, 0.0182, 0.0], [0.0329, 0.0501, 0.0], [0.0, 0.0, 0.0373]])
+HARPER_CHANG_SCRATCH = 15  # floats of scratch harper_chang_lift_into needs
 _NEAR_SPHERE = 1e-6
 
 
@@ -75,35 +76,51 @@ def jeffery_torque_into(coefficients, beta, strain_body, omega_flow_body, omega_
 
 @njit(cache=True)
 def harper_chang_lift_into(Q, k_diag, semi_minor, viscosity, kinematic_viscosity, gradient_inertial,
-                           relative_flow_body, out):
+                           relative_flow_body, out, work):
     """Shear-induced lift, seed 001 eqs. A.5-A.14 (Harper & Chang 1968), body frame, into ``out[0:3]``.
 
     F = pi^2 mu a^2 sqrt(|dVx/dy| / nu) S_x (K D_x K) (V - v)  +  the same with D_y, S_y and
     dVy/dx, where D and S are rotated into the body frame (D_b = Q D Q^T). Valid only for a
     shear in the inertial x-y plane (as in the seed); for a sphere it is Saffman's 6.46 law.
+    ``work``: scratch of length HARPER_CHANG_SCRATCH (no allocation: the right-hand side runs
+    without reference counting).
     """
+    KDK = work[0:9].reshape((3, 3))
+    sign = work[9:12]
+    inner = work[12:15]
     for i in range(3):
         out[i] = 0.0
     for shear_case in range(2):
         if shear_case == 0:
             rate = gradient_inertial[0, 1]
             D = HARPER_CHANG_DX
-            S = np.eye(3)
-            S[1, 1] = 1.0 if rate >= 0.0 else -1.0
         else:
             rate = gradient_inertial[1, 0]
             D = HARPER_CHANG_DY
-            S = np.eye(3)
-            S[0, 0] = 1.0 if rate >= 0.0 else -1.0
         if rate == 0.0:
             continue
-        Db = Q @ D @ Q.T
-        Sb = Q @ S @ Q.T
-        KDK = np.empty((3, 3))
+        # S = diag(s): +1 except the entry of the shear direction, the sign of the rate
         for i in range(3):
+            sign[i] = 1.0
+        sign[1 - shear_case] = 1.0 if rate >= 0.0 else -1.0
+        for i in range(3):  # K (Q D Q^T) K
             for j in range(3):
-                KDK[i, j] = k_diag[i] * Db[i, j] * k_diag[j]
-        scale = np.pi**2 * viscosity * semi_minor**2 * np.sqrt(abs(rate) / kinematic_viscosity)
-        force = Sb @ (KDK @ relative_flow_body)
+                acc = 0.0
+                for k in range(3):
+                    for m in range(3):
+                        acc += Q[i, k] * D[k, m] * Q[j, m]
+                KDK[i, j] = k_diag[i] * acc * k_diag[j]
         for i in range(3):
-            out[i] += scale * force[i]
+            acc = 0.0
+            for j in range(3):
+                acc += KDK[i, j] * relative_flow_body[j]
+            inner[i] = acc
+        scale = np.pi**2 * viscosity * semi_minor**2 * np.sqrt(abs(rate) / kinematic_viscosity)
+        for i in range(3):  # (Q S Q^T) inner
+            acc = 0.0
+            for j in range(3):
+                entry = 0.0
+                for k in range(3):
+                    entry += Q[i, k] * sign[k] * Q[j, k]
+                acc += entry * inner[j]
+            out[i] += scale * acc

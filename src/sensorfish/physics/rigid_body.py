@@ -34,7 +34,7 @@ def rigid_body_mass_matrix(mass: float, center_of_mass, inertia_origin) -> np.nd
     return M
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def rigid_body_coriolis_into(mass, r_g, inertia_origin, nu, out):
     """The velocity-dependent terms of eqs. 2.19-2.20 (``f_i``, ``T_i`` of eq. 4.2 times m).
 

@@ -15,8 +15,15 @@ from numba import njit
 @njit(cache=True)
 def rotation_matrix(e):
     """Q(e): inertial -> body rotation matrix, seed 001 eq. 2.8."""
-    e1, e2, e3, e4 = e[0], e[1], e[2], e[3]
     Q = np.empty((3, 3))
+    rotation_matrix_into(e, Q)
+    return Q
+
+
+@njit(cache=True, inline="always")
+def rotation_matrix_into(e, Q):
+    """Fill Q with Q(e), seed 001 eq. 2.8 (no allocation, for the right-hand side's inner loop)."""
+    e1, e2, e3, e4 = e[0], e[1], e[2], e[3]
     Q[0, 0] = 1.0 - 2.0 * (e2 * e2 + e3 * e3)
     Q[0, 1] = 2.0 * (e1 * e2 + e3 * e4)
     Q[0, 2] = 2.0 * (e1 * e3 - e2 * e4)
@@ -26,10 +33,9 @@ def rotation_matrix(e):
     Q[2, 0] = 2.0 * (e1 * e3 + e2 * e4)
     Q[2, 1] = 2.0 * (e2 * e3 - e1 * e4)
     Q[2, 2] = 1.0 - 2.0 * (e1 * e1 + e2 * e2)
-    return Q
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def quaternion_rate(e, omega_body, out):
     """de/dt from the body rates (p, q, r), seed 001 eq. 2.13; written into ``out[0:4]``."""
     p, q, r = omega_body[0], omega_body[1], omega_body[2]
