@@ -32,7 +32,7 @@ from numba import njit, prange
 
 from ..dynamics.integrators import _A as _DP_A, _C as _DP_C, _E as _DP_E  # Dormand & Prince (1980)
 from ..dynamics.integrators import check_state, normalise_quaternion
-from ..dynamics.rhs import STATE_SIZE, high_re_drag_into, rigid_body_rhs
+from ..dynamics.rhs import RHS_SCRATCH, STATE_SIZE, high_re_drag_into, rigid_body_rhs_into
 from ..fields.base import (
     FLOW_DISSIPATION,
     FLOW_DVDT,
@@ -343,8 +343,8 @@ def flow_velocity(field, position, t, frame, flow, out):
 
 
 @njit(**_HOT)
-def _derivative(passive, turbulent, t, state, body, field, flow, eddy, deriv):
-    """d(state)/dt with the full flow sample at the state (left in ``flow``)."""
+def _derivative(passive, turbulent, t, state, body, field, flow, eddy, deriv, work):
+    """d(state)/dt with the full flow sample at the state (left in ``flow``); ``work``: RHS scratch."""
     if passive:
         status = sample_flow_first_order(field, state[0:3], t, flow)
         if status != STATUS_OK:
@@ -353,7 +353,7 @@ def _derivative(passive, turbulent, t, state, body, field, flow, eddy, deriv):
             return status
         _passive_derivative(flow, eddy, deriv)
         return STATUS_OK
-    status = rigid_body_rhs(t, state, body, field, deriv, flow)
+    status = rigid_body_rhs_into(t, state, body, field, deriv, flow, work)
     if status == STATUS_OK and turbulent:
         if eddy[0] != 0.0 or eddy[1] != 0.0 or eddy[2] != 0.0:
             _turbulent_drag_correction(body, state, flow, eddy, deriv)
@@ -586,6 +586,7 @@ def track_particle(body, field, state0, t0, rng, params, outlets, probes, summar
     stages = np.empty((7, STATE_SIZE))
     err = np.empty(STATE_SIZE)
     flow = np.empty(FLOW_SIZE)
+    rhs_work = np.empty(RHS_SCRATCH)
     flow_stage = np.empty(FLOW_SIZE)
     flow_next = np.empty(FLOW_SIZE)  # passive: the full sample at the end of the last step
     frame = np.full(10, np.nan)  # the stage sampler's frame rotation cache
@@ -673,7 +674,7 @@ def track_particle(body, field, state0, t0, rng, params, outlets, probes, summar
                 _passive_derivative(flow, eddy, k1)
                 st = STATUS_OK
             else:
-                st = _derivative(passive, turbulent, t, state, body, field, flow, eddy, k1)
+                st = _derivative(passive, turbulent, t, state, body, field, flow, eddy, k1, rhs_work)
             if st != STATUS_OK:
                 status = TRACK_IN_SOLID if st == STATUS_IN_SOLID else TRACK_LEFT_DOMAIN
                 break
@@ -823,7 +824,7 @@ def track_particle(body, field, state0, t0, rng, params, outlets, probes, summar
                         st = _tracer_stage(t + _DP_C[s] * h, tmp, field, flow_stage, eddy, frame, stages[s])
                     else:
                         st = _derivative(False, turbulent, t + _DP_C[s] * h, tmp, body, field, flow_stage, eddy,
-                                         stages[s])
+                                         stages[s], rhs_work)
                     if st != STATUS_OK:
                         break
                 if st == STATUS_OK:
@@ -856,7 +857,7 @@ def track_particle(body, field, state0, t0, rng, params, outlets, probes, summar
                                  flow_next)
             else:
                 st = _rk4(passive, turbulent, t, state, h, body, field, flow_stage, eddy, frame, k1, stages, tmp,
-                          new)
+                          new, rhs_work)
             if st == STATUS_OK and passive and dopri:
                 # the full sample at the end of the step (less the vorticity gradient, which a
                 # tracer does not use): the next step's exposures and k1, and the in-solid
@@ -1060,7 +1061,7 @@ def track_particle(body, field, state0, t0, rng, params, outlets, probes, summar
 
 
 @njit(**_HOT)
-def _rk4(passive, turbulent, t, state, h, body, field, flow, eddy, frame, k1, stages, tmp, out):
+def _rk4(passive, turbulent, t, state, h, body, field, flow, eddy, frame, k1, stages, tmp, out, work):
     """One classical RK4 step from ``state`` (whose derivative ``k1`` is known) into ``out``."""
     k2 = stages[1]
     k3 = stages[2]
@@ -1070,7 +1071,7 @@ def _rk4(passive, turbulent, t, state, h, body, field, flow, eddy, frame, k1, st
     if passive:
         st = _tracer_stage(t + 0.5 * h, tmp, field, flow, eddy, frame, k2)
     else:
-        st = _derivative(False, turbulent, t + 0.5 * h, tmp, body, field, flow, eddy, k2)
+        st = _derivative(False, turbulent, t + 0.5 * h, tmp, body, field, flow, eddy, k2, work)
     if st != STATUS_OK:
         return st
     for i in range(STATE_SIZE):
@@ -1078,7 +1079,7 @@ def _rk4(passive, turbulent, t, state, h, body, field, flow, eddy, frame, k1, st
     if passive:
         st = _tracer_stage(t + 0.5 * h, tmp, field, flow, eddy, frame, k3)
     else:
-        st = _derivative(False, turbulent, t + 0.5 * h, tmp, body, field, flow, eddy, k3)
+        st = _derivative(False, turbulent, t + 0.5 * h, tmp, body, field, flow, eddy, k3, work)
     if st != STATUS_OK:
         return st
     for i in range(STATE_SIZE):
@@ -1086,7 +1087,7 @@ def _rk4(passive, turbulent, t, state, h, body, field, flow, eddy, frame, k1, st
     if passive:
         st = _tracer_stage(t + h, tmp, field, flow, eddy, frame, k4)
     else:
-        st = _derivative(False, turbulent, t + h, tmp, body, field, flow, eddy, k4)
+        st = _derivative(False, turbulent, t + h, tmp, body, field, flow, eddy, k4, work)
     if st != STATUS_OK:
         return st
     for i in range(STATE_SIZE):
