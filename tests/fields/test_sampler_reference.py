@@ -176,3 +176,18 @@ def test_time_derivatives_are_exactly_zero_in_steady_inertial_fields(rng):
     ok = status == STATUS_OK
     assert np.all(out[ok, FLOW_DVDT:FLOW_DVDT + 3] == 0.0)
     assert np.all(out[ok, FLOW_DVORTICITY_DT:FLOW_DVORTICITY_DT + 3] == 0.0)
+
+
+@pytest.mark.parametrize("name", list(CASES))
+def test_precomputed_nodal_gradients_give_the_same_bits_as_forming_them_per_sample(name, rng):
+    from sensorfish.fields.interpolation import NO_NODAL_GRADIENTS
+
+    field = CASES[name]
+    ff = field.to_flow_field()
+    assert ff.nodal_gradient.shape == field.velocity.shape[:4] + (9,)
+    pts, times = probe_points(field, rng)
+    precomputed, status = sample_flow_points(ff, pts, times)
+    formed, formed_status = sample_flow_points(ff._replace(nodal_gradient=NO_NODAL_GRADIENTS), pts, times)
+    np.testing.assert_array_equal(status, formed_status)
+    np.testing.assert_array_equal(precomputed, formed)  # NaN in the same slots, all else bit for bit
+    assert np.count_nonzero(np.isfinite(precomputed[:, FLOW_VORTICITY_GRAD])) > 100

@@ -83,6 +83,7 @@ class FlowField(NamedTuple):
     dissipation: np.ndarray  # [nt, nx, ny, nz] or empty
     sdf: np.ndarray  # [nx, ny, nz] signed distance, m, or empty
     solid_tag: np.ndarray  # int32 [nx, ny, nz] or empty
+    nodal_gradient: np.ndarray  # float64 [nt, nx, ny, nz, 9] (interpolation.nodal_gradients) or empty
 
 
 def empty_grid_members(dtype=np.float64) -> dict:
@@ -99,4 +100,5 @@ def empty_grid_members(dtype=np.float64) -> dict:
         dissipation=np.zeros((0, 0, 0, 0), dtype=dtype),
         sdf=np.zeros((0, 0, 0), dtype=dtype),
         solid_tag=np.zeros((0, 0, 0), dtype=np.int32),
+        nodal_gradient=np.zeros((0, 0, 0, 0, 9)),
     )

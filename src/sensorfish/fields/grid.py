@@ -41,6 +41,7 @@ from .interpolation import (
     P_TAG_ROTATES,
     P_UNIFORM,
     PARAMS_FIXED_SIZE,
+    nodal_gradients,
 )
 
 UNIFORM_TOLERANCE = 1e-9
@@ -260,6 +261,7 @@ class GriddedField:
             dissipation=self.dissipation if self.dissipation is not None else empty4,
             sdf=sdf,
             solid_tag=tag,
+            nodal_gradient=nodal_gradients(self.velocity, self.x, self.y, self.z),
         )
 
     def astype(self, dtype) -> "GriddedField":

@@ -11,7 +11,11 @@ Interpolation (all on a rectilinear grid, uniform or non-uniform per axis):
   node without data). The trilinear interpolant's own Hessian has only mixed terms
   (d2/dx2 = 0 inside a cell), so it would report no vorticity gradient for a parabolic
   profile; the nodal-gradient form is exact for quadratic fields and second-order
-  accurate otherwise. The Hessian is symmetrised in its two derivative indices;
+  accurate otherwise. The Hessian is symmetrised in its two derivative indices. The nodal
+  gradients are precomputed once per field (:func:`nodal_gradients`, 9 float64 per node
+  and snapshot) when they fit ``NODAL_GRADIENT_BUDGET_BYTES``, else formed at each sample
+  from the same expressions (the same bits either way): forming them is most of the
+  cost of a full sample;
 * time: linear between snapshots (``dV/dt`` is the slope of that interpolant) with an
   optional periodic wrap from the last snapshot back to the first plus one period.
 
@@ -322,12 +326,14 @@ def _nodal_derivative(vel, s, i, j, k, c, d, m, axis, cf):
 
 
 @njit(**_JIT)
-def _raw_hessian(vel, s, i, j, k, xs, ys, zs, fx, fy, fz, dx0, dx1, dy0, dy1, dz0, dz1, sx, sy, sz, raw):
+def _raw_hessian(vel, nodal, s, i, j, k, xs, ys, zs, fx, fy, fz, dx0, dx1, dy0, dy1, dz0, dz1, sx, sy, sz, raw):
     """raw[9 c + 3 d + l] = d/dx_l of the trilinear interpolant of the nodal dV_c/dx_d.
 
     The derivative of the trilinear interpolant of the nodal gradients (module docstring),
-    accumulated corner by corner as the reference loops do.
+    accumulated corner by corner as the reference loops do; ``nodal`` holds them
+    precomputed (:func:`nodal_gradients`) or is empty, and they are formed here.
     """
+    precomputed = nodal.shape[0] > 0
     xlo, xhi = sx
     ylo, yhi = sy
     zlo, zhi = sz
@@ -349,18 +355,59 @@ def _raw_hessian(vel, s, i, j, k, xs, ys, zs, fx, fy, fz, dx0, dx1, dy0, dy1, dz
                 jj = j + b
                 kk = k + e
                 for c in range(3):
-                    g = _nodal_derivative(vel, s, ii, jj, kk, c, 0, ii, xs, xhi if a else xlo)
+                    if precomputed:
+                        g = nodal[s, ii, jj, kk, 3 * c]
+                    else:
+                        g = _nodal_derivative(vel, s, ii, jj, kk, c, 0, ii, xs, xhi if a else xlo)
                     raw[9 * c] += l0 * g
                     raw[9 * c + 1] += l1 * g
                     raw[9 * c + 2] += l2 * g
-                    g = _nodal_derivative(vel, s, ii, jj, kk, c, 1, jj, ys, yhi if b else ylo)
+                    if precomputed:
+                        g = nodal[s, ii, jj, kk, 3 * c + 1]
+                    else:
+                        g = _nodal_derivative(vel, s, ii, jj, kk, c, 1, jj, ys, yhi if b else ylo)
                     raw[9 * c + 3] += l0 * g
                     raw[9 * c + 4] += l1 * g
                     raw[9 * c + 5] += l2 * g
-                    g = _nodal_derivative(vel, s, ii, jj, kk, c, 2, kk, zs, zhi if e else zlo)
+                    if precomputed:
+                        g = nodal[s, ii, jj, kk, 3 * c + 2]
+                    else:
+                        g = _nodal_derivative(vel, s, ii, jj, kk, c, 2, kk, zs, zhi if e else zlo)
                     raw[9 * c + 6] += l0 * g
                     raw[9 * c + 7] += l1 * g
                     raw[9 * c + 8] += l2 * g
+
+
+NODAL_GRADIENT_BUDGET_BYTES = 1 << 30  # above this the nodal gradients are formed at each sample
+NO_NODAL_GRADIENTS = np.zeros((0, 0, 0, 0, 9))
+
+
+@njit(cache=True)
+def _nodal_gradients_into(vel, xs, ys, zs, out):
+    nx, ny, nz = xs.shape[0], ys.shape[0], zs.shape[0]
+    for i in range(nx):
+        cx = _central_coefficients(xs, i)[0] if i < nx - 1 else (np.nan, np.nan, np.nan)
+        for s in range(vel.shape[0]):
+            for j in range(ny):
+                cy = _central_coefficients(ys, j)[0] if j < ny - 1 else (np.nan, np.nan, np.nan)
+                for k in range(nz):
+                    cz = _central_coefficients(zs, k)[0] if k < nz - 1 else (np.nan, np.nan, np.nan)
+                    for c in range(3):
+                        out[s, i, j, k, 3 * c] = _nodal_derivative(vel, s, i, j, k, c, 0, i, xs, cx)
+                        out[s, i, j, k, 3 * c + 1] = _nodal_derivative(vel, s, i, j, k, c, 1, j, ys, cy)
+                        out[s, i, j, k, 3 * c + 2] = _nodal_derivative(vel, s, i, j, k, c, 2, k, zs, cz)
+
+
+def nodal_gradients(velocity, x, y, z, budget_bytes: int = NODAL_GRADIENT_BUDGET_BYTES) -> np.ndarray:
+    """dV_c/dx_d at every node and snapshot, ``[nt, nx, ny, nz, 3 c + d]`` (float64), as the
+    second-derivative sampler forms them; empty (formed at each sample instead) when the
+    array would exceed ``budget_bytes``."""
+    shape = velocity.shape[:4] + (9,)
+    if velocity.size == 0 or 8 * int(np.prod(shape)) > budget_bytes:
+        return NO_NODAL_GRADIENTS
+    out = np.empty(shape)
+    _nodal_gradients_into(velocity, x, y, z, out)
+    return out
 
 
 @njit(**_JIT)
@@ -526,7 +573,8 @@ def _write_rotating(out, relative, second, r, xi, wv, W, G, VG, dW, dom):
 
 
 @njit(**_JIT)
-def _grid_flow_slots(params, xs, ys, zs, times, vel, pressure, tke, dissipation, sdf, px, py, pz, time, out, second):
+def _grid_flow_slots(params, xs, ys, zs, times, vel, nodal, pressure, tke, dissipation, sdf, px, py, pz, time, out,
+                     second):
     """:func:`sample_grid_flow` on the unpacked field members (allocation-free, no calls).
 
     ``second`` (a constant at each call site) selects the second-derivative slots: without
@@ -577,7 +625,8 @@ def _grid_flow_slots(params, xs, ys, zs, times, vel, pressure, tke, dissipation,
         parts = (nan6, nan6, nan6)
         if second:
             # ``out`` is scratch for the 27 second derivatives until the results are written
-            _raw_hessian(vel, s, i, j, k, xs, ys, zs, fx, fy, fz, dx0, dx1, dy0, dy1, dz0, dz1, sx, sy, sz, out)
+            _raw_hessian(vel, nodal, s, i, j, k, xs, ys, zs, fx, fy, fz, dx0, dx1, dy0, dy1, dz0, dz1, sx, sy, sz,
+                         out)
             parts = _hessian_parts(out)
         if q == 0:
             W, G = value, grad
@@ -620,17 +669,17 @@ def _grid_flow_slots(params, xs, ys, zs, times, vel, pressure, tke, dissipation,
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
-def _grid_flow(params, xs, ys, zs, times, vel, pressure, tke, dissipation, sdf, px, py, pz, time, out):
+def _grid_flow(params, xs, ys, zs, times, vel, nodal, pressure, tke, dissipation, sdf, px, py, pz, time, out):
     """Every slot of :func:`sample_grid_flow`."""
-    return _grid_flow_slots(params, xs, ys, zs, times, vel, pressure, tke, dissipation, sdf, px, py, pz, time, out,
-                            True)
+    return _grid_flow_slots(params, xs, ys, zs, times, vel, nodal, pressure, tke, dissipation, sdf, px, py, pz, time,
+                            out, True)
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
 def _grid_flow_first_order(params, xs, ys, zs, times, vel, pressure, tke, dissipation, sdf, px, py, pz, time, out):
     """:func:`sample_grid_flow` without the second-derivative slots (NaN there)."""
-    return _grid_flow_slots(params, xs, ys, zs, times, vel, pressure, tke, dissipation, sdf, px, py, pz, time, out,
-                            False)
+    return _grid_flow_slots(params, xs, ys, zs, times, vel, NO_NODAL_GRADIENTS, pressure, tke, dissipation, sdf, px,
+                            py, pz, time, out, False)
 
 
 @njit(cache=True, inline="always")
@@ -639,7 +688,7 @@ def sample_grid_flow(field, position, time, out):
 
     Inlined, so that the kernel receives only the members it reads.
     """
-    return _grid_flow(field.params, field.x, field.y, field.z, field.times, field.velocity,
+    return _grid_flow(field.params, field.x, field.y, field.z, field.times, field.velocity, field.nodal_gradient,
                       field.pressure, field.tke, field.dissipation, field.sdf,
                       position[0], position[1], position[2], time, out)
 
