@@ -271,6 +271,8 @@ def main():
             results[f"dask_{workers}_workers_steps_per_s"] = float(out["summary"]["steps"].sum() / wall)
     results["peak_rss_mib"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     results["field_mib"] = gf.nbytes / 2**20
+    # the lowered field also holds the precomputed nodal gradients (float64, 9 per node)
+    results["lowered_field_mib"] = sum(a.nbytes for a in field if isinstance(a, np.ndarray)) / 2**20
     print(json.dumps(results, indent=None if args.json else 2))
 
 

@@ -55,7 +55,7 @@ from ..fields.interpolation import (P_AXIS, P_CENTRE, P_OMEGA, P_REFERENCE_TIME,
 from ..fields.analytic import sample_analytic
 from ..fields.sampling import sample_flow, sample_flow_first_order, sample_solids
 from ..physics.body import MODEL_LOW_RE
-from ..physics.rotation import rotation_matrix
+from ..physics.rotation import rotation_matrix, rotation_matrix_into
 from .contact import contact_impulse
 from .exposure import fallback_pressure, specific_force_body, strain_rate
 
@@ -599,6 +599,7 @@ def track_particle(body, field, state0, t0, rng, params, outlets, probes, summar
     J = np.empty(3)
     force = np.empty(3)
     gravity_b = np.empty(3)
+    Q_step = np.empty((3, 3))
     eddy = np.zeros(3)
     for i in range(N_SUMMARY):
         summary[i] = 0.0
@@ -687,11 +688,13 @@ def track_particle(body, field, state0, t0, rng, params, outlets, probes, summar
                 for i in range(3):
                     force[i] = k1[7 + i] - gravity[i]
             else:
-                Q = rotation_matrix(state[3:7])
+                # into scratch: an allocation per step updates the runtime's global atomic
+                # counters, a cache line every thread of the batch writes
+                rotation_matrix_into(state[3:7], Q_step)
                 for i in range(3):
                     acc = 0.0
                     for k in range(3):
-                        acc += Q[i, k] * gravity[k]
+                        acc += Q_step[i, k] * gravity[k]
                     gravity_b[i] = acc
                 specific_force_body(state[7:10], state[10:13], k1[7:10], k1[10:13], sensor, gravity_b, force)
             accel = np.sqrt(force[0] ** 2 + force[1] ** 2 + force[2] ** 2)
