@@ -3,7 +3,6 @@
     python benchmarks/bench_reconstruct.py --json            # 5-minute channel drift + Kaplan passages
     python benchmarks/bench_reconstruct.py --minutes 1 --json
     python benchmarks/bench_reconstruct.py --field-data-only --json   # the field_data deployments only
-    python benchmarks/bench_reconstruct.py --only kaplan_strike --json  # one of them (repeatable)
 
 Speed: a Sensor Fish drifting for ``--minutes`` in a gridded parabolic channel (float32 grid,
 hydrostatic pressure) is simulated, recorded with the full instrument model, then
@@ -100,7 +99,7 @@ FIELD_DATA = {
 }
 
 
-def field_deployments(only=None):
+def field_deployments():
     from sensorfish.estimation import read_truth_csv
     from sensorfish.estimation.output import evaluate
     from sensorfish.events.detect import detect_events
@@ -108,8 +107,6 @@ def field_deployments(only=None):
 
     out = []
     for name, field_path in FIELD_DATA.items():
-        if only and name not in only:
-            continue
         recording = read_recording(REPO / "field_data" / name / "recording.h5")
         truth = read_truth_csv(REPO / "field_data" / name / "truth.csv")
         release = truth.position[np.searchsorted(truth.time_s, 1.0)]
@@ -133,11 +130,9 @@ def main():
     parser.add_argument("--json", action="store_true")
     parser.add_argument("--skip-passages", action="store_true")
     parser.add_argument("--field-data-only", action="store_true")
-    parser.add_argument("--only", action="append", metavar="NAME", choices=sorted(FIELD_DATA),
-                        help="field_data deployment to run (repeatable; implies --field-data-only)")
     args = parser.parse_args()
-    if args.field_data_only or args.only:
-        print(json.dumps({"field_data": field_deployments(args.only)}, indent=None if args.json else 2))
+    if args.field_data_only:
+        print(json.dumps({"field_data": field_deployments()}, indent=None if args.json else 2))
         return
     result = {"speed": speed(args.minutes), "field_data": field_deployments()}
     if not args.skip_passages:

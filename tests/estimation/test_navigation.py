@@ -98,13 +98,12 @@ def run_open_loop(field, nom0, gyro_rate, n_samples, jacobian_samples):
     E = 1
     out = [np.zeros((E + 1, nav.NOM)), np.zeros((E + 1, nav.NOM)), np.zeros((E + 1, nav.NX, nav.NX)),
            np.zeros((E + 1, nav.NX, nav.NX)), np.zeros((E, nav.NX, nav.NX)), np.zeros((E + 1, nav.NX)),
-           np.zeros((E + 1, nav.N_GROUPS)), np.zeros((E + 1, nav.N_GROUPS), dtype=np.int8), np.zeros(E + 1),
-           np.zeros((E + 1, 3))]
+           np.zeros((E + 1, 4)), np.zeros((E + 1, 4), dtype=np.int8), np.zeros(E + 1), np.zeros((E + 1, 3))]
     done = nav.run_filter(time, zeros3, gyro, np.zeros(n_samples + 1), zeros3, none, none, none, none,
-                          np.zeros((n_samples + 1, 3)), np.full(n_samples + 1, -1, dtype=np.int64), 0,
+                          np.zeros(n_samples + 1), 0,
                           n_samples, E, jacobian_samples, nom0, np.eye(nav.NX), model, field, par,
                           np.array([0.012, 0.0, 0.0]), np.array([0.045, 0.0, 0.0]), np.zeros(3),
-                          np.zeros(0, dtype=np.int64), np.zeros((0, 3)), np.zeros(0), np.zeros(0, dtype=np.int64), *out)
+                          np.zeros(0, dtype=np.int64), np.zeros((0, 3)), np.zeros(0), *out)
     assert done == E
     return out[1][1], out[4][0]
 
@@ -199,56 +198,3 @@ def test_transition_of_a_fast_spin_is_the_exact_exponential():
     nav.system_matrix(Jp, Ju, slow, nominal_state(), 0.1, 0.5, F)
     np.testing.assert_array_equal(nav.transition(F, dt, slow, np.eye(nav.NX)),
                                   np.eye(nav.NX) + F * dt + 0.5 * (F * dt) @ (F * dt))
-
-
-def _realign_case(error_deg, attitude_sd_deg):
-    """A filter whose attitude is ``error_deg`` off about an oblique axis, with the specific
-    force and the field measured at the true attitude and the model's acceleration known."""
-    nom = nominal_state(4)
-    e_true = nom[nav.N_E:nav.N_E + 4].copy()
-    axis = np.array([0.3, -0.8, 0.5]) / np.linalg.norm([0.3, -0.8, 0.5])
-    wrong = np.empty(4)
-    rotate_body(e_true, np.radians(error_deg) * axis, wrong)
-    earth = np.array([1.98e-5, 0.0, 4.92e-5])  # the device profile's: 22 degrees from gravity
-    gravity = np.array([0.0, 0.0, 9.80665])
-    accel_inertial = np.array([1.5, -0.8, 0.6])
-    Q_true = rotation_matrix(e_true)
-    Q_wrong = rotation_matrix(wrong)
-    mag_mean = Q_true @ earth + nom[nav.N_BM:nav.N_BM + 3]
-    acc_mean = Q_true @ (accel_inertial - gravity) + nom[nav.N_BA:nav.N_BA + 3]
-    # the model's prediction at the (wrong) nominal attitude: the same inertial specific force
-    acc_pred = Q_wrong @ (accel_inertial - gravity) + nom[nav.N_BA:nav.N_BA + 3]
-    nom[nav.N_E:nav.N_E + 4] = wrong
-    P = np.diag(np.full(nav.NX, 0.01))
-    P[nav.X_TH:nav.X_TH + 3, nav.X_TH:nav.X_TH + 3] = np.radians(attitude_sd_deg) ** 2 * np.eye(3)
-    P[nav.X_V, nav.X_TH] = P[nav.X_TH, nav.X_V] = 0.5 * np.sqrt(0.01) * np.radians(attitude_sd_deg)
-    return nom, P, e_true, mag_mean, acc_mean, acc_pred, earth
-
-
-def test_realignment_recovers_a_lost_attitude_from_field_and_specific_force():
-    """A strike left the estimate 120 degrees off and (wrongly) confident: TRIAD resets it."""
-    nom, P, e_true, mag_mean, acc_mean, acc_pred, earth = _realign_case(120.0, 2.0)
-    v_inertial = rotation_matrix(nom[nav.N_E:nav.N_E + 4]).T @ nom[nav.N_V:nav.N_V + 3]
-    Phi = np.eye(nav.NX)
-    variance = 0.1**2
-    made, nis = nav.realign(nom, P, Phi, mag_mean, acc_mean, acc_pred, earth, variance, 16.3)
-    assert made and nis > 16.3
-    error = np.empty(3)
-    attitude_error(nom[nav.N_E:nav.N_E + 4].copy(), e_true, error)
-    assert np.degrees(np.linalg.norm(error)) < 1.0
-    # the inertial velocity is kept; the attitude restarts decoupled with the given variance
-    np.testing.assert_allclose(rotation_matrix(nom[nav.N_E:nav.N_E + 4]).T @ nom[nav.N_V:nav.N_V + 3], v_inertial,
-                               atol=1e-12)
-    th = slice(nav.X_TH, nav.X_TH + 3)
-    np.testing.assert_allclose(P[th, th], variance * np.eye(3), atol=1e-15)
-    assert np.abs(P[th, :nav.X_TH]).max() == 0.0 and np.abs(P[th, nav.X_TH + 3:]).max() == 0.0
-    assert np.abs(Phi[th]).max() == 0.0  # the smoother carries nothing back across the reset
-
-
-def test_realignment_leaves_a_consistent_estimate_alone():
-    nom, P, _, mag_mean, acc_mean, acc_pred, earth = _realign_case(1.0, 2.0)
-    before, P_before = nom.copy(), P.copy()
-    made, nis = nav.realign(nom, P, np.eye(nav.NX), mag_mean, acc_mean, acc_pred, earth, 0.1**2, 16.3)
-    assert not made and nis < 16.3
-    np.testing.assert_array_equal(nom, before)
-    np.testing.assert_array_equal(P, P_before)

@@ -4,7 +4,7 @@ import numpy as np
 from scipy import signal
 
 from sensorfish.estimation.attitude import rotate_body
-from sensorfish.estimation.saturation import clipped_axes, divide_filter_response, fill_clipped_rates, lowpass_response
+from sensorfish.estimation.saturation import clipped_axes, fill_clipped_rates, lowpass_response
 from sensorfish.physics.rotation import rotation_matrix
 
 FS, OVERSAMPLE, ORDER = 2048.0, 4, 4
@@ -32,8 +32,8 @@ def _device(signal_fine, bandwidth):
     return out[::OVERSAMPLE]
 
 
-def _spin(spin, transverse, duration, start, stop):
-    """Body rates and attitude at the oversampled rate."""
+def spin_case(spin=500.0, transverse=1.5, duration=0.6, start=0.1, stop=0.5):
+    """A probe spun about its long axis far past full scale by a strike, then stopped."""
     n = int(duration * FS * OVERSAMPLE) + 1
     t = np.arange(n) / (FS * OVERSAMPLE)
     omega = np.zeros((n, 3))
@@ -42,29 +42,17 @@ def _spin(spin, transverse, duration, start, stop):
     e = np.array([0.1, -0.2, 0.3, 0.9])
     e /= np.linalg.norm(e)
     quats = np.empty((n, 4))
+    field = np.empty((n, 3))
     nxt = np.empty(4)
     for i in range(n):
         quats[i] = e
+        field[i] = rotation_matrix(e) @ EARTH
         if i + 1 < n:
             rotate_body(e, np.ascontiguousarray(omega[i] / (FS * OVERSAMPLE)), nxt)
             e = nxt.copy()
-    return t, omega, quats
-
-
-def spin_case(spin=500.0, transverse=1.5, duration=0.6, start=0.1, stop=0.5, body_vector=None):
-    """A probe spun about its long axis far past full scale by a strike, then stopped.
-
-    With ``body_vector`` (inertial, fixed) also that vector as an 800 Hz accelerometer channel
-    would measure it and its true body-axes value.
-    """
-    t, omega, quats = _spin(spin, transverse, duration, start, stop)
-    field = np.array([rotation_matrix(q) @ EARTH for q in quats])
     gyro = np.clip(_device(omega, 256.0), -FULL_SCALE, FULL_SCALE)
     mag = _device(field, 100.0)
-    if body_vector is None:
-        return t[::OVERSAMPLE], gyro, mag, quats[::OVERSAMPLE]
-    vector = np.array([rotation_matrix(q) @ body_vector for q in quats])
-    return t[::OVERSAMPLE], gyro, mag, quats[::OVERSAMPLE], _device(vector, 800.0), vector[::OVERSAMPLE]
+    return t[::OVERSAMPLE], gyro, mag, quats[::OVERSAMPLE]
 
 
 def _final_attitude_error_deg(time_s, rates, quats):
@@ -81,8 +69,7 @@ def test_spin_past_full_scale_is_recovered_from_the_magnetometer():
     time_s, gyro, mag, quats = spin_case()
     clipped = clipped_axes(gyro, FULL_SCALE)
     assert clipped[:, 0].sum() > 700 and not clipped[:, 1:].any()
-    fill = fill_clipped_rates(time_s, gyro, clipped, mag, 100.0, ORDER, FS * OVERSAMPLE)
-    rates, filled = fill.rates, fill.filled
+    rates, filled = fill_clipped_rates(time_s, gyro, clipped, mag, 100.0, ORDER, FS * OVERSAMPLE)
     assert filled[clipped[:, 0]].all()
     # 0.4 s at 500 rad/s is 200 rad of roll; the clipped gyro loses nearly all of it
     assert _final_attitude_error_deg(time_s, gyro, quats) > 30.0
@@ -91,28 +78,10 @@ def test_spin_past_full_scale_is_recovered_from_the_magnetometer():
     assert abs(np.mean(rates[spinning, 0]) - 500.0) < 1.0
 
 
-def test_field_across_the_spin_is_restored_through_the_filter():
-    """The magnetometer lags the spinning field by > 150 degrees at 80 Hz; divided by its
-    filter's response it is the field, and along the spin axis it is passed unchanged."""
-    time_s, gyro, mag, quats, accel, true_accel = spin_case(body_vector=np.array([0.0, 3.0, -9.8]))
-    fill = fill_clipped_rates(time_s, gyro, clipped_axes(gyro, FULL_SCALE), mag, 100.0, ORDER, FS * OVERSAMPLE)
-    truth = np.array([rotation_matrix(np.ascontiguousarray(q)) @ EARTH for q in quats])
-    spinning = fill.filled & (time_s > 0.15) & (time_s < 0.45)
-    assert (fill.spin_axis[spinning] == 0).all() and (fill.spin_axis[~fill.filled] == -1).all()
-    np.testing.assert_array_equal(fill.reference[:, 0], mag[:, 0])
-    raw = np.linalg.norm(mag[spinning] - truth[spinning], axis=1).max()
-    restored = np.linalg.norm(fill.reference[spinning] - truth[spinning], axis=1).max()
-    assert raw > 0.5 * np.linalg.norm(EARTH[1:]) and restored < 0.03 * np.linalg.norm(EARTH)
-    # the same correction at the accelerometer's wider filter (800 Hz) for any vector across the spin
-    corrected = divide_filter_response(accel, fill.spin_axis, fill.spin_hz, 800.0, ORDER, FS * OVERSAMPLE)
-    assert (np.linalg.norm(accel[spinning] - true_accel[spinning], axis=1).max()
-            > 5.0 * np.linalg.norm(corrected[spinning] - true_accel[spinning], axis=1).max())
-
-
 def test_a_field_along_the_spin_axis_is_not_used():
     time_s, gyro, mag, _ = spin_case()
     along = np.tile(np.array([4.0e-5, 1e-7, 0.0]), (time_s.shape[0], 1))
-    fill = fill_clipped_rates(time_s, gyro, clipped_axes(gyro, FULL_SCALE), along, 100.0, ORDER, FS * OVERSAMPLE)
-    rates, filled = fill.rates, fill.filled
+    rates, filled = fill_clipped_rates(time_s, gyro, clipped_axes(gyro, FULL_SCALE), along, 100.0, ORDER,
+                                       FS * OVERSAMPLE)
     assert not filled.any()
     np.testing.assert_array_equal(rates, gyro)

@@ -80,41 +80,28 @@ def attitude_errors(e_hat, e_true) -> np.ndarray:
     return out
 
 
-@njit(cache=True)
-def _triad_frame(a, b):
-    """Orthonormal columns ``(a, a x b, a x (a x b))``, normalised."""
-    t1 = a / np.sqrt(a[0] ** 2 + a[1] ** 2 + a[2] ** 2)
-    t2 = np.cross(t1, b)
-    norm = np.sqrt(t2[0] ** 2 + t2[1] ** 2 + t2[2] ** 2)
-    if norm < 1e-9 * np.sqrt(b[0] ** 2 + b[1] ** 2 + b[2] ** 2) or norm == 0.0:
-        # b parallel to a: any perpendicular fixes the (then unobservable) rotation about a
-        helper = np.zeros(3)
-        helper[int(np.argmin(np.abs(t1)))] = 1.0
-        t2 = np.cross(t1, helper)
-        norm = np.sqrt(t2[0] ** 2 + t2[1] ** 2 + t2[2] ** 2)
-    t2 = t2 / norm
-    out = np.empty((3, 3))
-    out[:, 0] = t1
-    out[:, 1] = t2
-    out[:, 2] = np.cross(t1, t2)
-    return out
-
-
-@njit(cache=True)
-def triad_matrix(body_a, body_b, inertial_a, inertial_b):
-    """``Q`` (inertial to body) from two vector pairs seen in body and inertial axes (TRIAD; Black 1964).
-
-    ``a`` is trusted fully (its direction is matched exactly), ``b`` fixes the rotation about it.
-    """
-    return _triad_frame(body_a, body_b) @ _triad_frame(inertial_a, inertial_b).T
-
-
 def triad(body_a, body_b, inertial_a, inertial_b) -> np.ndarray:
-    """Quaternion ``e`` of :func:`triad_matrix`: ``Q(e) inertial_a`` is parallel to ``body_a``."""
+    """Quaternion from two vector pairs seen in body and inertial axes (TRIAD; Black 1964).
+
+    ``a`` is trusted fully (its direction is matched exactly), ``b`` fixes the rotation about
+    it. Returns ``e`` with ``Q(e) inertial_a`` parallel to ``body_a``.
+    """
     from ..physics.rotation import quaternion_from_matrix
 
-    vectors = [np.ascontiguousarray(v, dtype=float) for v in (body_a, body_b, inertial_a, inertial_b)]
-    return quaternion_from_matrix(triad_matrix(*vectors))
+    def frame(a, b):
+        t1 = np.asarray(a, float) / np.linalg.norm(a)
+        t2 = np.cross(t1, np.asarray(b, float))
+        norm = np.linalg.norm(t2)
+        if norm < 1e-9:
+            # b parallel to a: any perpendicular fixes the (then unobservable) rotation about a
+            helper = np.eye(3)[int(np.argmin(np.abs(t1)))]
+            t2 = np.cross(t1, helper)
+            norm = np.linalg.norm(t2)
+        t2 /= norm
+        return np.column_stack([t1, t2, np.cross(t1, t2)])
+
+    Q = frame(body_a, body_b) @ frame(inertial_a, inertial_b).T  # inertial -> body
+    return quaternion_from_matrix(Q)
 
 
 def skew(v) -> np.ndarray:

@@ -38,7 +38,7 @@ from ..dynamics.rhs import rigid_body_rhs
 from ..fields.base import FLOW_PRESSURE, FLOW_SIZE, STATUS_OK
 from ..fields.sampling import sample_flow
 from ..physics.rotation import rotation_matrix
-from .attitude import rotate_body, rotation_vector_from_matrix, triad_matrix
+from .attitude import rotate_body
 from .kalman import joseph_update, symmetrise
 
 # nominal state layout
@@ -59,14 +59,13 @@ ERROR_STATE_NAMES = (
  PAR_ACC_N2, PAR_ACC_LSB_VAR, PAR_ACC_FLOOR_VAR, PAR_P_N2, PAR_P_LSB_VAR, PAR_P_MODEL_VAR,
  PAR_M_N2, PAR_M_LSB_VAR, PAR_M_FLOOR_VAR, PAR_GATE_3, PAR_GATE_1, PAR_RHO_G, PAR_SURFACE_Z, PAR_P_ATM,
  PAR_FIELD_PRESSURE, PAR_USE_MAG, PAR_MIN_VALID, PAR_IMPACT_GYRO, PAR_MAG_EVERY, PAR_Q_VEL, PAR_TAU_V,
- PAR_Q_V, PAR_ACC_GAIN_VAR, PAR_M_SPIN_VAR, PAR_ACC_SPIN_VAR, PAR_REALIGN_VAR) = range(36)
-PAR_SIZE = 36
+ PAR_Q_V, PAR_ACC_GAIN_VAR) = range(33)
+PAR_SIZE = 33
 
 # measurement groups (columns of the per-epoch diagnostics)
-GROUP_ACCEL, GROUP_PRESSURE, GROUP_MAG, GROUP_FIX, GROUP_REALIGN = 0, 1, 2, 3, 4
-GROUP_NAMES = ("accelerometer", "pressure", "magnetometer", "position_fix", "realignment")
-GROUP_DOF = (3, 1, 3, 3, 3)
-N_GROUPS = 5
+GROUP_ACCEL, GROUP_PRESSURE, GROUP_MAG, GROUP_FIX = 0, 1, 2, 3
+GROUP_NAMES = ("accelerometer", "pressure", "magnetometer", "position_fix")
+GROUP_DOF = (3, 1, 3, 3)
 
 # forward-difference steps: position (m), velocity (m/s), attitude (rad), rate (rad/s)
 _STEP_P, _STEP_V, _STEP_TH, _STEP_W = 1e-4, 1e-5, 1e-6, 1e-6
@@ -486,74 +485,17 @@ def _process_noise(par, impact, dt, nom, Qd):
 
 
 @njit(cache=True)
-def realign(nom, P, Phi_epoch, mag_mean, acc_mean, acc_pred_mean, earth_field, variance, gate):
-    """Re-align the attitude from the magnetometer and the specific force (TRIAD) where the filter has lost it.
-
-    The Earth's field is the primary direction; the specific force, paired with the model's
-    prediction taken back to inertial axes with the nominal attitude (``Q^T (f_pred - b_a)``:
-    the model's acceleration minus gravity), fixes the rotation about it. The re-alignment is
-    made when the attitude's 1-sigma exceeds three times ``sqrt(variance)`` (the attitude is
-    lost) or when the TRIAD attitude differs from the estimate by more than the chi-square
-    ``gate`` of their combined covariance (the estimate is wrong and does not know it).
-    It is a reset, not an update: the nominal attitude is replaced (the inertial velocity
-    kept), the attitude error decouples from the rest with ``variance`` per axis, and the
-    velocity error's rows turn to the new body axes; ``Phi_epoch`` takes the same map so
-    that the smoother sees the reset as part of the prediction. Returns ``(made, nis)``.
-    """
-    Q_old = rotation_matrix(nom[N_E:N_E + 4])
-    m_body = mag_mean - nom[N_BM:N_BM + 3]
-    f_body = acc_mean - nom[N_BA:N_BA + 3]
-    f_inertial = Q_old.T @ (acc_pred_mean - nom[N_BA:N_BA + 3])
-    Q_new = triad_matrix(m_body, f_body, earth_field, f_inertial)
-    psi = np.empty(3)
-    rotation_vector_from_matrix(Q_new @ Q_old.T, psi)
-    phi = -psi  # e_new = rotate_body(e_old, phi)
-    S = P[X_TH:X_TH + 3, X_TH:X_TH + 3].copy()
-    worst = 0.0
-    for i in range(3):
-        worst = max(worst, S[i, i])
-        S[i, i] += variance
-    value = phi @ np.linalg.solve(S, phi)
-    if not (worst > 9.0 * variance or value > gate):
-        return False, value
-    e_old = nom[N_E:N_E + 4].copy()
-    rotate_body(e_old, phi, nom[N_E:N_E + 4])
-    _keep_inertial_velocity(e_old, nom)
-    T = np.eye(NX)
-    turn = rotation_matrix(nom[N_E:N_E + 4]) @ Q_old.T
-    for i in range(3):
-        for j in range(3):
-            T[X_V + i, X_V + j] = turn[i, j]
-        T[X_TH + i, X_TH + i] = 0.0
-    P[:, :] = T @ P @ T.T
-    for i in range(3):
-        P[X_TH + i, X_TH + i] = variance
-    symmetrise(P)
-    Phi_epoch[:, :] = T @ Phi_epoch
-    return True, value
-
-
-@njit(cache=True)
-def run_filter(time, accel, gyro, pressure, mag, valid_acc, valid_p, valid_m, impact, rate_var, spin_axis,
+def run_filter(time, accel, gyro, pressure, mag, valid_acc, valid_p, valid_m, impact, rate_var,
                s0, epoch_samples, n_epochs, jacobian_samples, nom0, P0, body, field, par,
-               lever_a, lever_p, earth_field, fix_epoch, fix_position, fix_variance, realign_epoch,
+               lever_a, lever_p, earth_field, fix_epoch, fix_position, fix_variance,
                nom_prior, nom_post, P_prior, P_post, Phi, corrections, nis, accepted, model_ok, omega_out):
     """Forward pass over ``n_epochs`` epochs from sample ``s0``; fills the output arrays.
 
-    ``time`` is in the field's clock. ``rate_var[i, c]`` ((rad/s)^2) is the variance of the
-    body rate of sample ``i`` about axis ``c`` beyond the gyro's noise (clipped or reconstructed
-    samples, :mod:`sensorfish.estimation.saturation`); it enters the attitude error as a random
-    walk, ``rate_var dt^2`` per sample. ``spin_axis[i]`` is the body axis the probe spins about
-    past the gyro's full scale at sample ``i`` (-1: none). There ``accel`` and ``mag`` hold the
-    measurements with their filters' responses at the spin frequency divided out across the
-    axis (:func:`sensorfish.estimation.saturation.divide_filter_response`), and in an epoch with
-    such samples ``PAR_ACC_SPIN_VAR`` and ``PAR_M_SPIN_VAR`` are added to the variance of those
-    two components: the component along the spin axis does not turn and is passed unchanged. Returns the number of epochs completed (``n_epochs``
+    ``time`` is in the field's clock. ``rate_var[i]`` ((rad/s)^2) is the variance of the
+    body rate of sample ``i`` beyond the gyro's noise (clipped or reconstructed samples,
+    :mod:`sensorfish.estimation.saturation`); it enters the attitude error as a random
+    walk, ``rate_var dt^2`` per sample. Returns the number of epochs completed (``n_epochs``
     unless the state or covariance became non-finite, which stops the pass).
-
-    ``realign_epoch`` (sorted) lists the epochs where a re-alignment is tried (after a spin
-    past full scale, :func:`realign`); one that is made is recorded in the ``realignment``
-    column of ``accepted`` and ``nis``.
     """
     state13 = np.empty(13)
     deriv = np.empty(13)
@@ -594,10 +536,9 @@ def run_filter(time, accel, gyro, pressure, mag, valid_acc, valid_p, valid_m, im
     nom_post[0] = nom
     P_prior[0] = P
     P_post[0] = P
-    for g in range(N_GROUPS):
+    for g in range(4):
         accepted[0, g] = -1
         nis[0, g] = np.nan
-    realign_next = 0
     corrected_rate(gyro[s0], nom, omega_a)
     omega_out[0] = omega_a
     model_ok[0] = 1.0
@@ -621,23 +562,21 @@ def run_filter(time, accel, gyro, pressure, mag, valid_acc, valid_p, valid_m, im
         p_meas = 0.0
         p_pred = 0.0
         n_ok = 0
-        spin_a = -1
         for j0 in range(i_start, i_end, jacobian_samples):
             j1 = min(j0 + jacobian_samples, i_end)
             dt_block = time[j1] - time[j0]
             hit = False
-            extra = np.zeros(3)
+            extra = 0.0
             for i in range(j0, j1):
                 if impact[i]:
                     hit = True
-                for c in range(3):
-                    extra[c] += rate_var[i, c] * (time[i + 1] - time[i]) ** 2
+                extra += rate_var[i] * (time[i + 1] - time[i]) ** 2
             corrected_rate(gyro[j0], nom, omega_a)
-            system_matrix(Jp, Ju, omega_a, nom, par[PAR_TAU_D], par[PAR_TAU_V], F, extra.max() > 0.0)
+            system_matrix(Jp, Ju, omega_a, nom, par[PAR_TAU_D], par[PAR_TAU_V], F, extra > 0.0)
             Phi_sub = transition(F, dt_block, omega_a, eye)
             _process_noise(par, hit, dt_block, nom, Qd)
             for c in range(3):
-                Qd[X_TH + c, X_TH + c] += extra[c]
+                Qd[X_TH + c, X_TH + c] += extra
             P = Phi_sub @ P @ Phi_sub.T + Qd
             symmetrise(P)
             Phi_epoch = Phi_sub @ Phi_epoch
@@ -662,8 +601,6 @@ def run_filter(time, accel, gyro, pressure, mag, valid_acc, valid_p, valid_m, im
                         p_meas += pressure[i]
                         p_pred += predicted
                         n_p += 1
-                if spin_axis[i] >= 0:
-                    spin_a = spin_axis[i]
                 if use_mag and valid_m[i]:
                     Q = rotation_matrix(nom[N_E:N_E + 4])
                     for c in range(3):
@@ -707,22 +644,14 @@ def run_filter(time, accel, gyro, pressure, mag, valid_acc, valid_p, valid_m, im
             corrected_rate(gyro[j1], nom, omega_a)
             linearise_model(time[j1], nom, omega_a, body, field, lever_a, Jp, Ju, Jh, state13, deriv,
                                          flow)
-        for g in range(N_GROUPS):
-            accepted[k + 1, g] = -1
-            nis[k + 1, g] = np.nan
-        while realign_next < realign_epoch.shape[0] and realign_epoch[realign_next] < k + 1:
-            realign_next += 1
-        if (realign_next < realign_epoch.shape[0] and realign_epoch[realign_next] == k + 1 and use_mag
-                and n_acc > 0 and n_m > 0):
-            made, value = realign(nom, P, Phi_epoch, mag_meas / n_m, acc_meas / n_acc, acc_pred / n_acc,
-                                  earth_field, par[PAR_REALIGN_VAR], par[PAR_GATE_3])
-            accepted[k + 1, GROUP_REALIGN] = 1 if made else 0
-            nis[k + 1, GROUP_REALIGN] = value
         P_prior[k + 1] = P
         nom_prior[k + 1] = nom
         Phi[k] = Phi_epoch
         model_ok[k + 1] = n_ok / epoch_samples
         dx = np.zeros(NX)
+        for g in range(4):
+            accepted[k + 1, g] = -1
+            nis[k + 1, g] = np.nan
         minimum = par[PAR_MIN_VALID] * epoch_samples
         corrected_rate(gyro[i_end], nom, omega_a)
         # specific force
@@ -749,8 +678,6 @@ def run_filter(time, accel, gyro, pressure, mag, valid_acc, valid_p, valid_m, im
             innovation = acc_meas / n_acc - (acc_pred / n_acc + tangential) - H3 @ dx
             for c in range(3):
                 y3[c] = innovation[c]
-                if spin_a >= 0 and c != spin_a:
-                    R3[c, c] += par[PAR_ACC_SPIN_VAR]
             ok, value = joseph_update(dx, P, y3, H3, R3, par[PAR_GATE_3])
             accepted[k + 1, GROUP_ACCEL] = 1 if ok else 0
             nis[k + 1, GROUP_ACCEL] = value
@@ -782,9 +709,6 @@ def run_filter(time, accel, gyro, pressure, mag, valid_acc, valid_p, valid_m, im
                 for c in range(3):
                     R3[r, c] = 0.0
                 R3[r, r] = variance
-                if spin_a >= 0 and r != spin_a:
-                    # the filter's response divided out at the measured spin frequency
-                    R3[r, r] += par[PAR_M_SPIN_VAR]
             innovation = mag_meas / n_m - mag_pred / n_m - H3 @ dx
             for c in range(3):
                 y3[c] = innovation[c]

@@ -29,7 +29,7 @@ from . import navigation as nav
 from .attitude import triad
 from .baselines import model_only, strapdown
 from .kalman import error_state_rts
-from .saturation import FilledRates, clipped_axes, divide_filter_response, fill_clipped_rates
+from .saturation import clipped_axes, fill_clipped_rates
 from .metrics import inertial_velocity
 
 
@@ -67,13 +67,7 @@ class FilterSettings:
     # body rate where the gyro is clipped: reconstructed from the magnetometer's spin
     # (sensorfish.estimation.saturation), else unknown beyond full scale
     filled_rate_sd: float = 2.0  # rad/s, 1-sigma of a reconstructed rate sample
-    clipped_rate_sd: float = 200.0  # rad/s, 1-sigma of the rate beyond full scale, held over a clipped run
-    # per epoch, across an axis spun past the gyro's full scale, with the sensor filter's response divided out
-    spin_magnetometer_sd: float = 4.0e-6  # T
-    spin_accel_sd: float = 1.5  # m/s^2
-    # re-alignment (TRIAD of magnetometer and specific force) tried over this window after a spin
-    realign_window_s: float = 0.25
-    realign_attitude_sd: float = 0.1  # rad per axis, the covariance a re-alignment starts with
+    clipped_rate_sd: float = 200.0  # rad/s, 1-sigma of the rate beyond full scale of a clipped sample
     velocity_noise_psd: float = 1e-4  # (m/s)^2/s, white buffeting on the body velocity
     # sensors (None: recording metadata, then the device profile)
     accel_noise_density: float | None = None  # m/s^2/sqrt(Hz)
@@ -380,25 +374,18 @@ def reconstruct(recording, field, release, *, body=None, fluid=None, settings: F
     gyro = np.ascontiguousarray(recording.gyro, dtype=float)
     if not np.all(np.isfinite(gyro[s0:])):
         raise InputError("recording gyro has non-finite samples after release: the attitude cannot be propagated")
-    fill, clipped, clipped_any = _clipped_gyro(recording, gyro, flags, use_mag, profile)
-    gyro_filled = np.ascontiguousarray(fill.rates)
-    filled = fill.filled
-    spin_axis = np.ascontiguousarray(fill.spin_axis)
-    if use_mag:
-        # across the spin axis the magnetometer is read with its filter's response divided out
-        mag = np.ascontiguousarray(np.nan_to_num(fill.reference), dtype=float)
-    rate_var = _rate_variance(clipped, fill, settings)
-    # across the spin axis the accelerometer is read with its filter's response divided out too
-    acc_bandwidth = float(recording.metadata.get("accelerometer_bandwidth_hz", profile.accelerometer.bandwidth_hz))
-    accel = np.ascontiguousarray(np.nan_to_num(divide_filter_response(
-        recording.accel, spin_axis, fill.spin_hz, acc_bandwidth, profile.filter_order,
-        recording.sample_rate_hz * profile.oversample)), dtype=float)
+    gyro_filled, filled, clipped_any = _clipped_gyro(recording, gyro, flags, use_mag, profile)
+    rate_var = np.where(filled, settings.filled_rate_sd**2, np.where(clipped_any, settings.clipped_rate_sd**2, 0.0))
+    # the magnetometer was read for the rate; spinning faster than the sensor filters pass
+    # faithfully, neither it nor the accelerometer is compared with the per-sample model
+    valid_m &= ~filled
+    valid_acc &= ~filled
+    accel = np.ascontiguousarray(np.nan_to_num(recording.accel), dtype=float)
     pressure = np.ascontiguousarray(np.nan_to_num(recording.pressure), dtype=float)
     impact_intervals = [(float(a), float(b)) for a, b in impacts]
     impact = _interval_mask(time_s, impact_intervals, settings.impact_padding_s)
     impact |= (flags & FLAG_ACCEL_SATURATED) != 0
     impact |= clipped_any & ~filled
-    impact |= clipped.sum(axis=1) > 1
     t_field = time_s + field_time_offset
 
     # initial state
@@ -455,22 +442,20 @@ def reconstruct(recording, field, release, *, body=None, fluid=None, settings: F
     fix_variance = np.array([f.sigma_m**2 for f in fixes], dtype=float)
     if np.any(fix_epoch < 1):
         raise InputError("a position fix falls on the release epoch; give it as the release point instead")
-    realign_epoch = _realignment_epochs(filled, impact, s0, M, n_epochs, recording.sample_rate_hz,
-                                        settings.realign_window_s)
 
     E = n_epochs
     out = dict(
         nom_prior=np.zeros((E + 1, nav.NOM)), nom_post=np.zeros((E + 1, nav.NOM)),
         P_prior=np.zeros((E + 1, nav.NX, nav.NX)), P_post=np.zeros((E + 1, nav.NX, nav.NX)),
         Phi=np.zeros((E, nav.NX, nav.NX)), corrections=np.zeros((E + 1, nav.NX)),
-        nis=np.full((E + 1, nav.N_GROUPS), np.nan), accepted=np.full((E + 1, nav.N_GROUPS), -1, dtype=np.int8),
+        nis=np.full((E + 1, 4), np.nan), accepted=np.full((E + 1, 4), -1, dtype=np.int8),
         model_ok=np.zeros(E + 1), omega_out=np.zeros((E + 1, 3)),
     )
     prepared = _time.perf_counter()
     completed = nav.run_filter(
-        t_field, accel, gyro_filled, pressure, mag, valid_acc, valid_p, valid_m, impact, rate_var, spin_axis, s0, M, E,
+        t_field, accel, gyro_filled, pressure, mag, valid_acc, valid_p, valid_m, impact, rate_var, s0, M, E,
         settings.jacobian_samples, nom0, P0, model, field, par, inst.lever_a, inst.lever_p, earth,
-        fix_epoch, fix_position, fix_variance, realign_epoch, out["nom_prior"], out["nom_post"], out["P_prior"], out["P_post"],
+        fix_epoch, fix_position, fix_variance, out["nom_prior"], out["nom_post"], out["P_prior"], out["P_post"],
         out["Phi"], out["corrections"], out["nis"], out["accepted"], out["model_ok"], out["omega_out"])
     filtered_at = _time.perf_counter()
     K = completed + 1
@@ -501,62 +486,20 @@ def reconstruct(recording, field, release, *, body=None, fluid=None, settings: F
 def _clipped_gyro(recording, gyro, flags, use_mag, profile):
     """Gyro with clipped axes reconstructed from the magnetometer where it can be (saturation.py).
 
-    Returns ``(fill, clipped, clipped_any)``: the :class:`~.saturation.FilledRates`, the (n x 3)
-    mask of axes at full scale and the samples with any axis at full scale (or flagged saturated).
+    Returns ``(rates, filled, clipped)``: the rates, the samples replaced and the samples with
+    any axis at full scale (or flagged saturated).
     """
     meta = recording.metadata
     span = _metadata_vector(meta, "gyroscope_range_si", 2)
     full_scale = float(np.max(np.abs(span))) if span is not None else profile.gyroscope.range_max
     clipped = clipped_axes(gyro, full_scale)
     clipped_any = clipped.any(axis=1) | ((flags & FLAG_GYRO_SATURATED) != 0)
-    n = gyro.shape[0]
     if not (use_mag and clipped.any()):
-        reference = recording.magnetometer if recording.magnetometer is not None else np.zeros((n, 3))
-        return (FilledRates(gyro, np.zeros(n, dtype=bool), np.full(n, -1, dtype=np.int64), np.zeros(n),
-                            np.asarray(reference, float)), clipped, clipped_any)
+        return gyro, np.zeros(gyro.shape[0], dtype=bool), clipped_any
     bandwidth = float(meta.get("magnetometer_bandwidth_hz", profile.magnetometer.bandwidth_hz))
-    fill = fill_clipped_rates(recording.time_s, gyro, clipped, recording.magnetometer, bandwidth,
-                              profile.filter_order, recording.sample_rate_hz * profile.oversample)
-    return fill, clipped, clipped_any
-
-
-def _realignment_epochs(filled, impact, s0, M, n_epochs, sample_rate_hz, window_s) -> np.ndarray:
-    """Epochs (1-based, as the filter counts them) where a re-alignment is tried: those wholly
-    after the end of a spin read from the magnetometer, outside impacts and spins, within
-    ``window_s`` of its end (the specific force there is the model's, not a spin's)."""
-    ends = np.flatnonzero(np.diff(filled.astype(np.int8)) == -1) + 1
-    window = int(round(window_s * sample_rate_hz))
-    epochs = []
-    for end in ends:
-        first = max(0, -(-(end - s0) // M))
-        for k in range(first, n_epochs):
-            lo = s0 + k * M
-            if lo > end + window:
-                break
-            if not (filled[lo:lo + M + 1].any() or impact[lo:lo + M + 1].any()):
-                epochs.append(k + 1)
-    return np.unique(np.array(epochs, dtype=np.int64))
-
-
-def _rate_variance(clipped, fill, settings: FilterSettings) -> np.ndarray:
-    """Per-sample, per-axis variance ((rad/s)^2) of the body rate beyond the gyro's noise.
-
-    An axis read from the magnetometer: ``filled_rate_sd`` per sample (its integral telescopes
-    to the field's angle error, :mod:`.saturation`). An axis at full scale that was not read
-    (the other axes during the strike's impulse, or any axis without a magnetometer): the true
-    rate is beyond full scale for the whole run and the error does not average out, so the
-    run's angle error is ``clipped_rate_sd`` times its duration, not a random walk of it: the
-    per-sample variance is ``clipped_rate_sd^2`` times the run's length in samples.
-    """
-    n = clipped.shape[0]
-    var = np.zeros((n, 3))
-    for a in range(3):
-        unread = clipped[:, a] & (fill.spin_axis != a)
-        edges = np.flatnonzero(np.diff(np.r_[0, unread.astype(np.int8), 0]))
-        for start, stop in zip(edges[::2], edges[1::2]):
-            var[start:stop, a] = settings.clipped_rate_sd**2 * (stop - start)
-        var[fill.spin_axis == a, a] = settings.filled_rate_sd**2
-    return var
+    rates, filled = fill_clipped_rates(recording.time_s, gyro, clipped, recording.magnetometer, bandwidth,
+                                       profile.filter_order, recording.sample_rate_hz * profile.oversample)
+    return np.ascontiguousarray(rates), filled, clipped_any
 
 
 def _parameters(settings: FilterSettings, inst: _Instrument, field, use_mag: bool) -> np.ndarray:
@@ -586,9 +529,6 @@ def _parameters(settings: FilterSettings, inst: _Instrument, field, use_mag: boo
     par[nav.PAR_M_N2] = inst.mag_n**2
     par[nav.PAR_M_LSB_VAR] = inst.mag_lsb**2 / 12.0
     par[nav.PAR_M_FLOOR_VAR] = settings.magnetometer_floor_sd**2
-    par[nav.PAR_M_SPIN_VAR] = settings.spin_magnetometer_sd**2
-    par[nav.PAR_ACC_SPIN_VAR] = settings.spin_accel_sd**2
-    par[nav.PAR_REALIGN_VAR] = settings.realign_attitude_sd**2
     gate = settings.gate_probability
     par[nav.PAR_GATE_3] = 0.0 if gate >= 1.0 else stats.chi2.ppf(gate, 3)
     par[nav.PAR_GATE_1] = 0.0 if gate >= 1.0 else stats.chi2.ppf(gate, 1)

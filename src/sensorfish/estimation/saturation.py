@@ -24,8 +24,6 @@ per-sample noise.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 from scipy import signal
 
@@ -55,46 +53,6 @@ def lowpass_response(frequency_hz, bandwidth_hz, order, filter_rate_hz):
     return gain * np.exp(1j * np.sign(f) * phase)
 
 
-@dataclass(frozen=True)
-class FilledRates:
-    """What :func:`fill_clipped_rates` read from the reference vector.
-
-    ``rates`` (n x 3): the gyro with the clipped axes replaced; ``filled`` (n,): the samples
-    replaced; ``spin_axis`` (n,): the axis replaced at each sample (-1 where none);
-    ``spin_hz`` (n,): the signed frequency at which vectors fixed in inertial space turn
-    across the spin axis (0 where none); ``reference`` (n x 3): the reference vector with its
-    anti-alias filter's response divided out across the spin axis
-    (:func:`divide_filter_response`); elsewhere as measured.
-    """
-
-    rates: np.ndarray
-    filled: np.ndarray
-    spin_axis: np.ndarray
-    spin_hz: np.ndarray
-    reference: np.ndarray
-
-
-def divide_filter_response(vectors, spin_axis, spin_hz, bandwidth_hz, order, filter_rate_hz):
-    """``vectors`` (n x 3, body axes, as a filtered sensor measured them) with the filter's response
-    at the spin frequency divided out of the two components across ``spin_axis`` (-1: unchanged).
-
-    Across a fast spin an inertially fixed vector (the Earth's field, gravity and the
-    slowly varying acceleration in the specific force) turns at ``spin_hz``: the filter
-    passes ``z = v_b + i v_c`` as ``H(spin_hz) z``. Along the axis it does not turn and is
-    passed unchanged.
-    """
-    out = np.array(vectors, dtype=float, copy=True)
-    for a in range(3):
-        sel = spin_axis == a
-        if not sel.any():
-            continue
-        _, b, c = _CYCLIC[a]
-        z = (out[sel, b] + 1j * out[sel, c]) / lowpass_response(spin_hz[sel], bandwidth_hz, order, filter_rate_hz)
-        out[sel, b] = z.real
-        out[sel, c] = z.imag
-    return out
-
-
 def _runs(mask):
     edges = np.flatnonzero(np.diff(np.r_[0, mask.astype(np.int8), 0]))
     return list(zip(edges[::2], edges[1::2]))
@@ -112,14 +70,12 @@ def fill_clipped_rates(time_s, gyro, clipped, reference, bandwidth_hz, order, fi
     side (the gyro's filter transient) and read from ``margin`` samples either side. A run whose projection on the plane normal to
     the clipped axis is below ``min_projection`` of the field's magnitude (the field nearly
     along the spin axis: no angle to read) or has non-finite samples is left clipped.
-    Returns a :class:`FilledRates`.
+    Returns ``(rates, filled)``: the rates (n x 3) and the (n,) mask of filled samples.
     """
     time_s = np.asarray(time_s, float)
     rates = np.array(gyro, dtype=float, copy=True)
     reference = np.asarray(reference, float)
     filled = np.zeros(time_s.shape[0], dtype=bool)
-    spin_axis = np.full(time_s.shape[0], -1, dtype=np.int64)
-    spin = np.zeros(time_s.shape[0])
     n = time_s.shape[0]
     # the axis clipped longest first: while it spins, the field also turns about the other
     # axes' planes, so their short clips (the impulse itself) cannot be read from it
@@ -151,7 +107,4 @@ def fill_clipped_rates(time_s, gyro, clipped, reference, bandwidth_hz, order, fi
             w_a = -np.gradient(theta, t) + coupling
             rates[start:stop, a] = w_a[start - lo:stop - lo]
             filled[start:stop] = True
-            spin_axis[start:stop] = a
-            spin[start:stop] = spin_hz[start - lo:stop - lo]
-    corrected = divide_filter_response(reference, spin_axis, spin, bandwidth_hz, order, filter_rate_hz)
-    return FilledRates(rates, filled, spin_axis, spin, corrected)
+    return rates, filled
