@@ -235,18 +235,23 @@ def main():
     results.update(breakdown(setup, passive))
     # reference engine: solve_ivp per particle (RK45), time per step
     states0, _, _ = release_states(setup.config.release, field, 0, np.arange(3))
-    ref_wall, ref_steps, ref_nfev = 0.0, 0, 0
+    ref_wall, ref_cpu, ref_steps, ref_nfev = 0.0, 0.0, 0, 0
     for s0 in states0:
-        start = time.perf_counter()
+        start, start_cpu = time.perf_counter(), time.thread_time()
         _, sol = integrate_reference(setup.body, field, s0, np.linspace(0, 0.05, 6), rtol=1e-6, atol=1e-8,
                                      method="RK45")
         ref_wall += time.perf_counter() - start
+        ref_cpu += time.thread_time() - start_cpu
         ref_nfev += sol.nfev
         ref_steps += max(1, (sol.nfev - 2) // 6)
     results["reference_steps_per_s"] = ref_steps / ref_wall
     results["reference_rhs_per_s"] = ref_nfev / ref_wall
     results["speedup_vs_reference_per_step"] = results[f"6dof_steps_per_s_{sizes[0]}"] / results["reference_steps_per_s"]
     results["speedup_vs_reference_per_rhs"] = (4 * results[f"6dof_steps_per_s_{sizes[0]}"]) / results["reference_rhs_per_s"]
+    # per core and in CPU time, which other jobs on a shared machine disturb far less than wall time
+    results["reference_cpu_ns_per_step"] = ref_cpu / ref_steps * 1e9
+    results["speedup_vs_reference_serial_cpu_per_step"] = (results["reference_cpu_ns_per_step"]
+                                                           / results["breakdown_6dof_serial_cpu_ns_per_step"])
     pts = release_states(passive.config.release, field, 0, np.arange(sizes[-1]))[0][:, :3]
     results["numpy_passive_rk4_steps_per_s"] = numpy_passive_rk4(gf, pts, 1e-3, 20 if args.quick else 50)
     results["6dof_vs_numpy_passive"] = results[f"6dof_steps_per_s_{sizes[0]}"] / results["numpy_passive_rk4_steps_per_s"]

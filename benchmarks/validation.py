@@ -1215,16 +1215,21 @@ are measured by the benchmark scripts and recorded in `benchmarks/RESULTS*.md`. 
 met** at the time this page was generated (see those files for the figures, commands and
 diagnosis):
 
-* **Tracker throughput** (`RESULTS.md`, "Tracking"): 6-DOF RK4 about 1.1e5 particle-steps/s
-  against a target of >= 1e6 (a 6-DOF step is ~9 us: four right-hand sides of ~2 us, half of the
-  flow sample the Hessian for the vorticity gradient, and Numba reference counting); the speed-up
-  per step against the reference engine measured 170-365x on the shared machine (target 300x,
-  not settled); passive tracers 2.5e6 steps/s (target met, on one core).
+* **Tracker throughput** (`RESULTS.md`, "Tracking"): 6-DOF RK4 1.5e5-3.4e5 particle-steps/s
+  depending on the shared machine's state (target >= 1e6): a 6-DOF step is 2.9-6.4 us of CPU,
+  four full flow samples (~0.4 us each) and four 16-station strip-drag integrals with a
+  Reynolds-dependent coefficient per station; two threads, and even two independent
+  processes, give this machine ~1.1-1.3x one core's throughput on the tracker. The step is
+  0.17-0.35x as fast as the NumPy passive tracer's (target: faster). The speed-up per step
+  against the reference engine is 540-1740x (target 300x met), passive tracers 2.5-4.6e6
+  steps/s (target 2.5e6 met).
 * **Reconstruction accuracy** (`RESULTS.md`, "Reconstruction"): met on a Kaplan passage with a
   0.2 m/s CFD error (0.049 m, a third of the model-only 0.163 m; 0.82 deg; 97 % inside 2 sigma;
   asserted) and on `kaplan_clean`; on `kaplan_cfd_error` position, attitude and coverage are met
   given its CFD-error level but not "1/3 of the better baseline" (0.168 m against 0.149 m). Through
-  saturating blade strikes the attitude is lost (22-134 deg, coverage 26-52 %).
+  saturating blade strikes the attitude is lost (22-134 deg, coverage 26-52 %): after a strike the
+  filter settles on one of two orientations that differ by a rotation about the Earth's field,
+  which the magnetometer cannot see (rounds 4 and 5 in RESULTS.md, reverted).
 * **Event detection on the synthetic deployments** (`RESULTS.md`, `score_field_data.py`): the
   precision/recall and timing targets are met (strike, scrape, shear, nadir 1.00/1.00; strike peak
   time <= 1.95 ms), with two caveats: the truth's "resolvable" rule applies the detector's own
