@@ -779,23 +779,28 @@ def trilinear_velocity_point(xs, ys, zs, uniform, vel, px, py, pz):
 
 
 @njit(cache=True, inline="always")
+def _corner_values(vel, i, j, k, c):
+    """Component ``c`` of snapshot 0 at the cell's corners, (v000, v100, v010, v110, v001, v101, v011, v111)."""
+    return (float(vel[0, i, j, k, c]), float(vel[0, i + 1, j, k, c]), float(vel[0, i, j + 1, k, c]),
+            float(vel[0, i + 1, j + 1, k, c]), float(vel[0, i, j, k + 1, c]), float(vel[0, i + 1, j, k + 1, c]),
+            float(vel[0, i, j + 1, k + 1, c]), float(vel[0, i + 1, j + 1, k + 1, c]))
+
+
+@njit(cache=True, inline="always")
+def _bilinear_faces(v, fy, fz):
+    """Bilinear in (y, z) on the two x faces of the corner values ``v``: (a00, a10, b00, b10, face0, face1)."""
+    a00 = v[0] + fz * (v[4] - v[0])
+    a10 = v[2] + fz * (v[6] - v[2])
+    b00 = v[1] + fz * (v[5] - v[1])
+    b10 = v[3] + fz * (v[7] - v[3])
+    return a00, a10, b00, b10, a00 + fy * (a10 - a00), b00 + fy * (b10 - b00)
+
+
+@njit(cache=True, inline="always")
 def _trilinear_component(vel, i, j, k, c, fx, fy, fz):
     """Component ``c`` of snapshot 0: bilinear in (y, z) on the two x faces, then along x."""
-    v000 = float(vel[0, i, j, k, c])
-    v100 = float(vel[0, i + 1, j, k, c])
-    v010 = float(vel[0, i, j + 1, k, c])
-    v110 = float(vel[0, i + 1, j + 1, k, c])
-    v001 = float(vel[0, i, j, k + 1, c])
-    v101 = float(vel[0, i + 1, j, k + 1, c])
-    v011 = float(vel[0, i, j + 1, k + 1, c])
-    v111 = float(vel[0, i + 1, j + 1, k + 1, c])
-    a00 = v000 + fz * (v001 - v000)
-    a10 = v010 + fz * (v011 - v010)
-    b00 = v100 + fz * (v101 - v100)
-    b10 = v110 + fz * (v111 - v110)
-    face0 = a00 + fy * (a10 - a00)
-    face1 = b00 + fy * (b10 - b00)
-    return face0 + fx * (face1 - face0)
+    faces = _bilinear_faces(_corner_values(vel, i, j, k, c), fy, fz)
+    return faces[4] + fx * (faces[5] - faces[4])
 
 
 @njit(cache=True, inline="always")
@@ -814,28 +819,15 @@ def _velocity_gradient_point(xs, ys, zs, uniform, vel, px, py, pz, p, velocity_o
     ihy = 1.0 / (ys[j + 1] - ys[j])
     ihz = 1.0 / (zs[k + 1] - zs[k])
     for c in range(3):
-        v000 = float(vel[0, i, j, k, c])
-        v100 = float(vel[0, i + 1, j, k, c])
-        v010 = float(vel[0, i, j + 1, k, c])
-        v110 = float(vel[0, i + 1, j + 1, k, c])
-        v001 = float(vel[0, i, j, k + 1, c])
-        v101 = float(vel[0, i + 1, j, k + 1, c])
-        v011 = float(vel[0, i, j + 1, k + 1, c])
-        v111 = float(vel[0, i + 1, j + 1, k + 1, c])
-        # bilinear in (y, z) on the two x faces, then along x
-        a00 = v000 + fz * (v001 - v000)
-        a10 = v010 + fz * (v011 - v010)
-        b00 = v100 + fz * (v101 - v100)
-        b10 = v110 + fz * (v111 - v110)
-        face0 = a00 + fy * (a10 - a00)
-        face1 = b00 + fy * (b10 - b00)
+        v = _corner_values(vel, i, j, k, c)
+        a00, a10, b00, b10, face0, face1 = _bilinear_faces(v, fy, fz)
         value = face0 + fx * (face1 - face0)
         if not np.isfinite(value):
             return False
         dy0 = a10 - a00
         dy1 = b10 - b00
-        dz0 = (v001 - v000) + fy * ((v011 - v010) - (v001 - v000))
-        dz1 = (v101 - v100) + fy * ((v111 - v110) - (v101 - v100))
+        dz0 = (v[4] - v[0]) + fy * ((v[6] - v[2]) - (v[4] - v[0]))
+        dz1 = (v[5] - v[1]) + fy * ((v[7] - v[3]) - (v[5] - v[1]))
         velocity_out[p, c] = value
         gradient_out[p, c, 0] = (face1 - face0) * ihx
         gradient_out[p, c, 1] = (dy0 + fx * (dy1 - dy0)) * ihy
