@@ -180,11 +180,13 @@ def test_time_derivatives_are_exactly_zero_in_steady_inertial_fields(rng):
 
 @pytest.mark.parametrize("name", list(CASES))
 def test_precomputed_nodal_gradients_give_the_same_bits_as_forming_them_per_sample(name, rng):
-    from sensorfish.fields.interpolation import NO_NODAL_GRADIENTS
+    from sensorfish.fields.interpolation import NO_NODAL_GRADIENTS, nodal_gradients
 
     field = CASES[name]
     ff = field.to_flow_field()
     assert ff.nodal_gradient.shape == field.velocity.shape[:4] + (9,)
+    # over the memory budget the lowered field carries none and the sampler forms them
+    assert nodal_gradients(field.velocity, field.x, field.y, field.z, budget_bytes=1024).size == 0
     pts, times = probe_points(field, rng)
     precomputed, status = sample_flow_points(ff, pts, times)
     formed, formed_status = sample_flow_points(ff._replace(nodal_gradient=NO_NODAL_GRADIENTS), pts, times)
