@@ -65,7 +65,7 @@ def breakdown(setup, passive_setup, n=1000, repeat=8):
     """CPU ns per call of the pieces of a step, and per step of the serial kernel (see module docstring)."""
     from numba import njit
 
-    from sensorfish.dynamics.rhs import high_re_drag_into, rigid_body_rhs
+    from sensorfish.dynamics.rhs import RHS_SCRATCH, high_re_drag_into, rigid_body_rhs_into
     from sensorfish.fields.base import FLOW_SIZE, SOLID_SIZE
     from sensorfish.fields.sampling import sample_flow, sample_flow_first_order, sample_solids
 
@@ -115,10 +115,11 @@ def breakdown(setup, passive_setup, n=1000, repeat=8):
     def rhs_loop(body, field, states, r):
         out = np.empty(FLOW_SIZE)
         d = np.empty(13)
+        work = np.empty(RHS_SCRATCH)  # as the tracker calls it: one scratch per particle
         acc = 0.0
         for p in range(states.shape[0]):
             for q in range(r):
-                rigid_body_rhs(1e-3 * q, states[p], body, field, d, out)
+                rigid_body_rhs_into(1e-3 * q, states[p], body, field, d, out, work)
                 acc += d[7]
         return acc
 
