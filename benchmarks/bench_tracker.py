@@ -69,35 +69,22 @@ def breakdown(setup, passive_setup, n=1000, repeat=8):
     from sensorfish.fields.base import FLOW_SIZE, SOLID_SIZE
     from sensorfish.fields.sampling import sample_flow, sample_flow_first_order, sample_solids
 
-    @njit
-    def flow_loop(field, states, r):
-        out = np.empty(FLOW_SIZE)
-        acc = 0.0
-        for p in range(states.shape[0]):
-            for q in range(r):
-                sample_flow(field, states[p, 0:3], 1e-3 * q, out)
-                acc += out[0]
-        return acc
+    def sampler_loop(sampler, width):
+        """A loop calling ``sampler`` ``r`` times at each state's position, as a step's stages do."""
+        @njit
+        def loop(field, states, r):
+            out = np.empty(width)
+            acc = 0.0
+            for p in range(states.shape[0]):
+                for q in range(r):
+                    sampler(field, states[p, 0:3], 1e-3 * q, out)
+                    acc += out[0]
+            return acc
+        return loop
 
-    @njit
-    def first_order_loop(field, states, r):
-        out = np.empty(FLOW_SIZE)
-        acc = 0.0
-        for p in range(states.shape[0]):
-            for q in range(r):
-                sample_flow_first_order(field, states[p, 0:3], 1e-3 * q, out)
-                acc += out[0]
-        return acc
-
-    @njit
-    def solids_loop(field, states, r):
-        out = np.empty(SOLID_SIZE)
-        acc = 0.0
-        for p in range(states.shape[0]):
-            for q in range(r):
-                sample_solids(field, states[p, 0:3], 1e-3 * q, out)
-                acc += out[0]
-        return acc
+    flow_loop = sampler_loop(sample_flow, FLOW_SIZE)
+    first_order_loop = sampler_loop(sample_flow_first_order, FLOW_SIZE)
+    solids_loop = sampler_loop(sample_solids, SOLID_SIZE)
 
     @njit
     def stage_loop(field, states, r):

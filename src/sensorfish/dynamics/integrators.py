@@ -21,6 +21,9 @@ STATUS_NAMES = {0: "ok", 1: "outside_domain", 2: "in_solid", 3: "diverged", 4: "
 # a body moving faster than this (m/s or rad/s) is numerically lost, not physical
 RUNAWAY_SPEED = 1.0e4
 
+# classical RK4: stage s starts from the step's start plus RK4_STAGE[s] h times stage s-1's derivative
+RK4_STAGE = (0.0, 0.5, 0.5, 1.0)
+
 # Dormand & Prince (1980) coefficients
 _C = np.array([0.0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0, 1.0])
 _A = np.array([
@@ -73,21 +76,16 @@ def rk4_step(t, state, dt, body, field, out, k1, k2, k3, k4, tmp, flow, work):
     status = rigid_body_rhs_into(t, state, body, field, k1, flow, work)
     if status != STATUS_OK:
         return status
-    for i in range(STATE_SIZE):
-        tmp[i] = state[i] + 0.5 * dt * k1[i]
-    status = rigid_body_rhs_into(t + 0.5 * dt, tmp, body, field, k2, flow, work)
-    if status != STATUS_OK:
-        return status
-    for i in range(STATE_SIZE):
-        tmp[i] = state[i] + 0.5 * dt * k2[i]
-    status = rigid_body_rhs_into(t + 0.5 * dt, tmp, body, field, k3, flow, work)
-    if status != STATUS_OK:
-        return status
-    for i in range(STATE_SIZE):
-        tmp[i] = state[i] + dt * k3[i]
-    status = rigid_body_rhs_into(t + dt, tmp, body, field, k4, flow, work)
-    if status != STATUS_OK:
-        return status
+    previous = k1
+    for s in range(1, 4):
+        a = RK4_STAGE[s]
+        stage = k2 if s == 1 else (k3 if s == 2 else k4)
+        for i in range(STATE_SIZE):
+            tmp[i] = state[i] + a * dt * previous[i]
+        status = rigid_body_rhs_into(t + a * dt, tmp, body, field, stage, flow, work)
+        if status != STATUS_OK:
+            return status
+        previous = stage
     for i in range(STATE_SIZE):
         out[i] = state[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
     normalise_quaternion(out)

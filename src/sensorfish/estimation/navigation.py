@@ -298,27 +298,22 @@ def system_matrix(Jp, Ju, omega, nom, tau_d, tau_v, F, reconstructed=False):
     for i in range(3):
         for j in range(3):
             F[X_V + i, X_DV + j] -= Q[i, j] / tau_v
-    F[X_TH + 0, X_TH + 1] = omega[2]
-    F[X_TH + 0, X_TH + 2] = -omega[1]
-    F[X_TH + 1, X_TH + 0] = -omega[2]
-    F[X_TH + 1, X_TH + 2] = omega[0]
-    F[X_TH + 2, X_TH + 0] = omega[1]
-    F[X_TH + 2, X_TH + 1] = -omega[0]
+    _add_minus_cross_matrix(F, X_TH, X_TH, omega)
     # inertial velocity error in the turning nominal body axes: -[w x] dv; the body-axes
     # disturbance d of the true attitude: -[d x] dphi
-    d = nom[N_D:N_D + 3]
-    F[X_V + 0, X_V + 1] += omega[2]
-    F[X_V + 0, X_V + 2] += -omega[1]
-    F[X_V + 1, X_V + 0] += -omega[2]
-    F[X_V + 1, X_V + 2] += omega[0]
-    F[X_V + 2, X_V + 0] += omega[1]
-    F[X_V + 2, X_V + 1] += -omega[0]
-    F[X_V + 0, X_TH + 1] += d[2]
-    F[X_V + 0, X_TH + 2] += -d[1]
-    F[X_V + 1, X_TH + 0] += -d[2]
-    F[X_V + 1, X_TH + 2] += d[0]
-    F[X_V + 2, X_TH + 0] += d[1]
-    F[X_V + 2, X_TH + 1] += -d[0]
+    _add_minus_cross_matrix(F, X_V, X_V, omega)
+    _add_minus_cross_matrix(F, X_V, X_TH, d)
+
+
+@njit(cache=True)
+def _add_minus_cross_matrix(F, row, col, v):
+    """F[row:row+3, col:col+3] += -[v x] (the error of a vector turning at rate v)."""
+    F[row + 0, col + 1] += v[2]
+    F[row + 0, col + 2] += -v[1]
+    F[row + 1, col + 0] += -v[2]
+    F[row + 1, col + 2] += v[0]
+    F[row + 2, col + 0] += v[1]
+    F[row + 2, col + 1] += -v[0]
 
 
 @njit(cache=True)

@@ -778,6 +778,57 @@ def trilinear_velocity_point(xs, ys, zs, uniform, vel, px, py, pz):
     return ok, u0, u1, u2
 
 
+@njit(**_JIT)
+def steady_grid_velocity(params, xs, ys, zs, vel, px, py, pz, t, frame, out):
+    """The inertial flow velocity alone (``out[0:3]``) at a point of a steady grid; a status.
+
+    The velocity of :func:`sample_grid_flow` without gradients, Hessian or solids test (a
+    passive tracer's intermediate RK stages): the trilinear velocity at the frame
+    coordinates ``xi = R^T (x - c)``, plus ``w x xi`` where the stored velocity is relative,
+    rotated back, ``V = R W`` (module docstring). ``frame`` (10) caches the rotation between
+    calls at one time: ``frame[0]`` the time it belongs to (NaN: none yet), ``frame[1:10]``
+    R row-major.
+    """
+    rotating = params[P_ROTATING] != 0.0
+    x0, x1, x2 = px, py, pz
+    if rotating:
+        if frame[0] != t:
+            r = rotation_entries(params[P_AXIS], params[P_AXIS + 1], params[P_AXIS + 2],
+                                 params[P_OMEGA] * (t - params[P_REFERENCE_TIME]))
+            frame[0] = t
+            for m in range(9):
+                frame[1 + m] = r[m]
+        d0 = x0 - params[P_CENTRE]
+        d1 = x1 - params[P_CENTRE + 1]
+        d2 = x2 - params[P_CENTRE + 2]
+        x0 = frame[1] * d0 + frame[4] * d1 + frame[7] * d2
+        x1 = frame[2] * d0 + frame[5] * d1 + frame[8] * d2
+        x2 = frame[3] * d0 + frame[6] * d1 + frame[9] * d2
+    uniform = (params[P_UNIFORM] != 0.0, params[P_UNIFORM + 1] != 0.0, params[P_UNIFORM + 2] != 0.0)
+    ok, w0, w1, w2 = trilinear_velocity_point(xs, ys, zs, uniform, vel, x0, x1, x2)
+    if not ok:
+        for i in range(3):
+            out[i] = np.nan
+        return STATUS_OUTSIDE
+    if not rotating:
+        out[0] = w0
+        out[1] = w1
+        out[2] = w2
+        return STATUS_OK
+    if params[P_RELATIVE] != 0.0:
+        omega = params[P_OMEGA]
+        a0 = omega * params[P_AXIS]
+        a1 = omega * params[P_AXIS + 1]
+        a2 = omega * params[P_AXIS + 2]
+        c = _cross3(a0, a1, a2, x0, x1, x2)
+        w0 += c[0]
+        w1 += c[1]
+        w2 += c[2]
+    for i in range(3):
+        out[i] = frame[1 + 3 * i] * w0 + frame[2 + 3 * i] * w1 + frame[3 + 3 * i] * w2
+    return STATUS_OK
+
+
 @njit(cache=True, inline="always")
 def _corner_values(vel, i, j, k, c):
     """Component ``c`` of snapshot 0 at the cell's corners, (v000, v100, v010, v110, v001, v101, v011, v111)."""

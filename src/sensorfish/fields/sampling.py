@@ -79,36 +79,28 @@ def _solids_points(field, points, times, out, status):
         status[p] = sample_solids(field, points[p], times[p], out[p])
 
 
-def _points_and_times(points, time):
+def _at_points(kernel, width, field, points, time):
+    """Run a ``*_points`` kernel: (out [N, width], status [N]) at ``points`` (N, 3) and ``time``."""
     points = np.ascontiguousarray(np.atleast_2d(points), dtype=np.float64)
     if points.ndim != 2 or points.shape[1] != 3:
         raise ValueError(f"points must have shape (N, 3), got {points.shape}")
     times = np.broadcast_to(np.asarray(time, dtype=np.float64), (points.shape[0],)).copy()
-    return points, times
+    out = np.empty((points.shape[0], width))
+    status = np.empty(points.shape[0], dtype=np.int64)
+    kernel(field, points, times, out, status)
+    return out, status
 
 
 def sample_flow_points(field, points, time=0.0):
     """``sample_flow`` at each of ``points`` (N, 3): returns (out [N, FLOW_SIZE], status [N])."""
-    points, times = _points_and_times(points, time)
-    out = np.empty((points.shape[0], FLOW_SIZE))
-    status = np.empty(points.shape[0], dtype=np.int64)
-    _flow_points(field, points, times, out, status)
-    return out, status
+    return _at_points(_flow_points, FLOW_SIZE, field, points, time)
 
 
 def sample_flow_first_order_points(field, points, time=0.0):
     """``sample_flow_first_order`` at each of ``points`` (N, 3): returns (out [N, FLOW_SIZE], status [N])."""
-    points, times = _points_and_times(points, time)
-    out = np.empty((points.shape[0], FLOW_SIZE))
-    status = np.empty(points.shape[0], dtype=np.int64)
-    _flow_first_order_points(field, points, times, out, status)
-    return out, status
+    return _at_points(_flow_first_order_points, FLOW_SIZE, field, points, time)
 
 
 def sample_solids_points(field, points, time=0.0):
     """``sample_solids`` at each of ``points`` (N, 3): returns (out [N, SOLID_SIZE], status [N])."""
-    points, times = _points_and_times(points, time)
-    out = np.empty((points.shape[0], SOLID_SIZE))
-    status = np.empty(points.shape[0], dtype=np.int64)
-    _solids_points(field, points, times, out, status)
-    return out, status
+    return _at_points(_solids_points, SOLID_SIZE, field, points, time)

@@ -31,7 +31,7 @@ import numpy as np
 from numba import njit, prange
 
 from ..dynamics.integrators import _A as _DP_A, _C as _DP_C, _E as _DP_E  # Dormand & Prince (1980)
-from ..dynamics.integrators import check_state, normalise_quaternion
+from ..dynamics.integrators import RK4_STAGE, check_state, normalise_quaternion
 from ..dynamics.rhs import RHS_SCRATCH, STATE_SIZE, high_re_drag_into, rigid_body_rhs_into
 from ..fields.base import (
     FLOW_DISSIPATION,
@@ -50,8 +50,7 @@ from ..fields.base import (
     STATUS_OUTSIDE,
 )
 from ..fields.base import KIND_GRID
-from ..fields.interpolation import (P_AXIS, P_CENTRE, P_OMEGA, P_REFERENCE_TIME, P_RELATIVE, P_ROTATING,
-                                    P_UNIFORM, _grid_flow_first_order, rotation_entries, trilinear_velocity_point)
+from ..fields.interpolation import _grid_flow_first_order, steady_grid_velocity
 from ..fields.analytic import sample_analytic
 from ..fields.sampling import sample_flow, sample_flow_first_order, sample_solids
 from ..physics.body import MODEL_LOW_RE
@@ -284,59 +283,19 @@ def _stage_velocity(kind, params, xs, ys, zs, times, vel, pressure, tke, dissipa
         for i in range(3):
             out[i] = flow[i]
         return status
-    rotating = params[P_ROTATING] != 0.0
-    x0, x1, x2 = position[0], position[1], position[2]
-    if rotating:
-        if frame[0] != t:
-            r = rotation_entries(params[P_AXIS], params[P_AXIS + 1], params[P_AXIS + 2],
-                                 params[P_OMEGA] * (t - params[P_REFERENCE_TIME]))
-            frame[0] = t
-            for m in range(9):
-                frame[1 + m] = r[m]
-        d0 = x0 - params[P_CENTRE]
-        d1 = x1 - params[P_CENTRE + 1]
-        d2 = x2 - params[P_CENTRE + 2]
-        x0 = frame[1] * d0 + frame[4] * d1 + frame[7] * d2
-        x1 = frame[2] * d0 + frame[5] * d1 + frame[8] * d2
-        x2 = frame[3] * d0 + frame[6] * d1 + frame[9] * d2
-    uniform = (params[P_UNIFORM] != 0.0, params[P_UNIFORM + 1] != 0.0, params[P_UNIFORM + 2] != 0.0)
-    ok, w0, w1, w2 = trilinear_velocity_point(xs, ys, zs, uniform, vel, x0, x1, x2)
-    if not ok:
-        for i in range(3):
-            out[i] = np.nan
-        return STATUS_OUTSIDE
-    if not rotating:
-        out[0] = w0
-        out[1] = w1
-        out[2] = w2
-        return STATUS_OK
-    if params[P_RELATIVE] != 0.0:
-        omega = params[P_OMEGA]
-        a0 = omega * params[P_AXIS]
-        a1 = omega * params[P_AXIS + 1]
-        a2 = omega * params[P_AXIS + 2]
-        w0 += a1 * x2 - a2 * x1
-        w1 += a2 * x0 - a0 * x2
-        w2 += a0 * x1 - a1 * x0
-    for i in range(3):
-        out[i] = frame[1 + 3 * i] * w0 + frame[2 + 3 * i] * w1 + frame[3 + 3 * i] * w2
-    return STATUS_OK
+    return steady_grid_velocity(params, xs, ys, zs, vel, position[0], position[1], position[2], t, frame, out)
 
 
 @njit(**_HOT)
 def flow_velocity(field, position, t, frame, flow, out):
     """The flow velocity alone (``out[0:3]``, inertial) at a point; returns a status.
 
-    The light sampler of a passive tracer's intermediate stages. On a steady grid it
-    evaluates only the trilinear velocity (``fields.interpolation.trilinear_velocity_point``)
-    at the frame coordinates ``xi = R^T (x - c)``, adds ``w x xi`` where the stored velocity
-    is relative, and rotates back, ``V = R W`` (the same transformation as
-    ``sample_flow``, see ``fields.interpolation``). It does not test for solids: the full
-    sample at the end of each step does (the step is retried smaller if that lands in a
-    solid). Other fields (analytic, time-dependent) go through ``sample_flow``, with
+    The light sampler of a passive tracer's intermediate stages: on a steady grid
+    :func:`sensorfish.fields.interpolation.steady_grid_velocity` (no solids test: the full
+    sample at the end of each step does it, and the step is retried smaller if that lands
+    in a solid); other fields (analytic, time-dependent) go through ``sample_flow``, with
     ``flow`` (FLOW_SIZE) as scratch. ``frame`` (10) caches the frame rotation between
-    calls: ``frame[0]`` the time it belongs to (NaN: none yet), ``frame[1:10]`` R row-major;
-    the two mid-step stages of RK4 share one.
+    calls; the two mid-step stages of RK4 share one.
     """
     return _stage_velocity(field.kind, field.params, field.x, field.y, field.z, field.times, field.velocity,
                            field.pressure, field.tke, field.dissipation, field.sdf, position, t, frame, flow, out)
@@ -396,30 +355,18 @@ def _tracer_rk4(kind, params, xs, ys, zs, times, vel, pressure, tke, dissipation
     slices and tuple members of these four samples cost dozens of atomic counter updates
     per step, about 40 % of a tracer's step (measured with perf).
     """
-    k2 = stages[1]
-    k3 = stages[2]
-    k4 = stages[3]
-    for i in range(STATE_SIZE):
-        tmp[i] = state[i] + 0.5 * h * k1[i]
-    st = _stage_velocity(kind, params, xs, ys, zs, times, vel, pressure, tke, dissipation, sdf, tmp[0:3], t + 0.5 * h,
-                         frame, flow, k2)
-    if st != STATUS_OK:
-        return st
-    _tracer_stage_finish(eddy, k2)
-    for i in range(STATE_SIZE):
-        tmp[i] = state[i] + 0.5 * h * k2[i]
-    st = _stage_velocity(kind, params, xs, ys, zs, times, vel, pressure, tke, dissipation, sdf, tmp[0:3], t + 0.5 * h,
-                         frame, flow, k3)
-    if st != STATUS_OK:
-        return st
-    _tracer_stage_finish(eddy, k3)
-    for i in range(STATE_SIZE):
-        tmp[i] = state[i] + h * k3[i]
-    st = _stage_velocity(kind, params, xs, ys, zs, times, vel, pressure, tke, dissipation, sdf, tmp[0:3], t + h,
-                         frame, flow, k4)
-    if st != STATUS_OK:
-        return st
-    _tracer_stage_finish(eddy, k4)
+    previous = k1
+    for s in range(1, 4):
+        a = RK4_STAGE[s]
+        for i in range(STATE_SIZE):
+            tmp[i] = state[i] + a * h * previous[i]
+        st = _stage_velocity(kind, params, xs, ys, zs, times, vel, pressure, tke, dissipation, sdf, tmp[0:3], t + a * h,
+                             frame, flow, stages[s])
+        if st != STATUS_OK:
+            return st
+        _tracer_stage_finish(eddy, stages[s])
+        previous = stages[s]
+    k2, k3, k4 = stages[1], stages[2], stages[3]
     for i in range(STATE_SIZE):
         new[i] = state[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
     return _first_order_members(kind, params, xs, ys, zs, times, vel, pressure, tke, dissipation, sdf, new[0:3],
@@ -1066,33 +1013,19 @@ def track_particle(body, field, state0, t0, rng, params, outlets, probes, summar
 @njit(**_HOT)
 def _rk4(passive, turbulent, t, state, h, body, field, flow, eddy, frame, k1, stages, tmp, out, work):
     """One classical RK4 step from ``state`` (whose derivative ``k1`` is known) into ``out``."""
-    k2 = stages[1]
-    k3 = stages[2]
-    k4 = stages[3]
-    for i in range(STATE_SIZE):
-        tmp[i] = state[i] + 0.5 * h * k1[i]
-    if passive:
-        st = _tracer_stage(t + 0.5 * h, tmp, field, flow, eddy, frame, k2)
-    else:
-        st = _derivative(False, turbulent, t + 0.5 * h, tmp, body, field, flow, eddy, k2, work)
-    if st != STATUS_OK:
-        return st
-    for i in range(STATE_SIZE):
-        tmp[i] = state[i] + 0.5 * h * k2[i]
-    if passive:
-        st = _tracer_stage(t + 0.5 * h, tmp, field, flow, eddy, frame, k3)
-    else:
-        st = _derivative(False, turbulent, t + 0.5 * h, tmp, body, field, flow, eddy, k3, work)
-    if st != STATUS_OK:
-        return st
-    for i in range(STATE_SIZE):
-        tmp[i] = state[i] + h * k3[i]
-    if passive:
-        st = _tracer_stage(t + h, tmp, field, flow, eddy, frame, k4)
-    else:
-        st = _derivative(False, turbulent, t + h, tmp, body, field, flow, eddy, k4, work)
-    if st != STATUS_OK:
-        return st
+    previous = k1
+    for s in range(1, 4):
+        a = RK4_STAGE[s]
+        for i in range(STATE_SIZE):
+            tmp[i] = state[i] + a * h * previous[i]
+        if passive:
+            st = _tracer_stage(t + a * h, tmp, field, flow, eddy, frame, stages[s])
+        else:
+            st = _derivative(False, turbulent, t + a * h, tmp, body, field, flow, eddy, stages[s], work)
+        if st != STATUS_OK:
+            return st
+        previous = stages[s]
+    k2, k3, k4 = stages[1], stages[2], stages[3]
     for i in range(STATE_SIZE):
         out[i] = state[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
     return STATUS_OK
