@@ -70,11 +70,11 @@ def test_spin_past_full_scale_is_recovered_from_the_magnetometer():
     clipped = clipped_axes(gyro, FULL_SCALE)
     assert clipped[:, 0].sum() > 700 and not clipped[:, 1:].any()
     rates, filled = fill_clipped_rates(time_s, gyro, clipped, mag, 100.0, ORDER, FS * OVERSAMPLE)
-    assert filled[clipped[:, 0]].all()
+    assert filled[clipped[:, 0], 0].all() and not filled[:, 1:].any()
     # 0.4 s at 500 rad/s is 200 rad of roll; the clipped gyro loses nearly all of it
     assert _final_attitude_error_deg(time_s, gyro, quats) > 30.0
     assert _final_attitude_error_deg(time_s, rates, quats) < 2.0
-    spinning = filled & (time_s > 0.15) & (time_s < 0.45)
+    spinning = filled[:, 0] & (time_s > 0.15) & (time_s < 0.45)
     assert abs(np.mean(rates[spinning, 0]) - 500.0) < 1.0
 
 
@@ -85,3 +85,17 @@ def test_a_field_along_the_spin_axis_is_not_used():
                                        FS * OVERSAMPLE)
     assert not filled.any()
     np.testing.assert_array_equal(rates, gyro)
+
+
+def test_a_short_clip_of_a_second_axis_inside_the_spin_is_not_filled():
+    """A strike's impulse clips the short axes for milliseconds inside the long axis's spin:
+    only the spin axis is read from the magnetometer; the other clip stays unknown (its rate
+    beyond full scale was measured by nothing), which the filter's rate variance must see."""
+    time_s, gyro, mag, _ = spin_case()
+    inside = np.flatnonzero(time_s > 0.3)[:8]
+    gyro[inside, 1] = FULL_SCALE
+    clipped = clipped_axes(gyro, FULL_SCALE)
+    rates, filled = fill_clipped_rates(time_s, gyro, clipped, mag, 100.0, ORDER, FS * OVERSAMPLE)
+    assert filled[inside, 0].all()
+    assert not filled[:, 1].any()
+    assert (clipped & ~filled)[inside, 1].all()

@@ -35,8 +35,8 @@ import numpy as np
 from numba import njit
 
 from ..dynamics.rhs import rigid_body_rhs
-from ..fields.base import FLOW_PRESSURE, FLOW_SIZE, STATUS_OK
-from ..fields.sampling import sample_flow
+from ..fields.base import FLOW_PRESSURE, FLOW_SIZE, SOLID_DISTANCE, SOLID_NORMAL, SOLID_SIZE, STATUS_OK
+from ..fields.sampling import sample_flow, sample_solids
 from ..physics.rotation import rotation_matrix
 from .attitude import rotate_body
 from .kalman import joseph_update, symmetrise
@@ -59,13 +59,14 @@ ERROR_STATE_NAMES = (
  PAR_ACC_N2, PAR_ACC_LSB_VAR, PAR_ACC_FLOOR_VAR, PAR_P_N2, PAR_P_LSB_VAR, PAR_P_MODEL_VAR,
  PAR_M_N2, PAR_M_LSB_VAR, PAR_M_FLOOR_VAR, PAR_GATE_3, PAR_GATE_1, PAR_RHO_G, PAR_SURFACE_Z, PAR_P_ATM,
  PAR_FIELD_PRESSURE, PAR_USE_MAG, PAR_MIN_VALID, PAR_IMPACT_GYRO, PAR_MAG_EVERY, PAR_Q_VEL, PAR_TAU_V,
- PAR_Q_V, PAR_ACC_GAIN_VAR) = range(33)
-PAR_SIZE = 33
+ PAR_Q_V, PAR_ACC_GAIN_VAR, PAR_SOLID_VAR) = range(34)
+PAR_SIZE = 34
 
 # measurement groups (columns of the per-epoch diagnostics)
-GROUP_ACCEL, GROUP_PRESSURE, GROUP_MAG, GROUP_FIX = 0, 1, 2, 3
-GROUP_NAMES = ("accelerometer", "pressure", "magnetometer", "position_fix")
-GROUP_DOF = (3, 1, 3, 3)
+GROUP_ACCEL, GROUP_PRESSURE, GROUP_MAG, GROUP_FIX, GROUP_SOLID = 0, 1, 2, 3, 4
+GROUP_NAMES = ("accelerometer", "pressure", "magnetometer", "position_fix", "solid_constraint")
+GROUP_DOF = (3, 1, 3, 3, 1)
+N_GROUPS = 5
 
 # forward-difference steps: position (m), velocity (m/s), attitude (rad), rate (rad/s)
 _STEP_P, _STEP_V, _STEP_TH, _STEP_W = 1e-4, 1e-5, 1e-6, 1e-6
@@ -480,7 +481,7 @@ def _process_noise(par, impact, dt, nom, Qd):
 
 
 @njit(cache=True)
-def run_filter(time, accel, gyro, pressure, mag, valid_acc, valid_p, valid_m, impact, rate_var,
+def run_filter(time, accel, gyro, pressure, mag, valid_acc, valid_p, valid_m, impact, rate_var, force_var,
                s0, epoch_samples, n_epochs, jacobian_samples, nom0, P0, body, field, par,
                lever_a, lever_p, earth_field, fix_epoch, fix_position, fix_variance,
                nom_prior, nom_post, P_prior, P_post, Phi, corrections, nis, accepted, model_ok, omega_out):
@@ -489,7 +490,8 @@ def run_filter(time, accel, gyro, pressure, mag, valid_acc, valid_p, valid_m, im
     ``time`` is in the field's clock. ``rate_var[i]`` ((rad/s)^2) is the variance of the
     body rate of sample ``i`` beyond the gyro's noise (clipped or reconstructed samples,
     :mod:`sensorfish.estimation.saturation`); it enters the attitude error as a random
-    walk, ``rate_var dt^2`` per sample. Returns the number of epochs completed (``n_epochs``
+    walk, ``rate_var dt^2`` per sample; ``force_var[i]`` ((m/s^2)^2), the variance of the specific
+    force beyond the accelerometer's full scale, enters the velocity error the same way. Returns the number of epochs completed (``n_epochs``
     unless the state or covariance became non-finite, which stops the pass).
     """
     state13 = np.empty(13)
@@ -523,6 +525,8 @@ def run_filter(time, accel, gyro, pressure, mag, valid_acc, valid_p, valid_m, im
     mag_meas = np.zeros(3)
     mag_pred = np.zeros(3)
     e_next = np.empty(4)
+    corrected = np.empty(3)
+    solid = np.empty(SOLID_SIZE)
     gravity = body.gravity
     use_field_pressure = par[PAR_FIELD_PRESSURE] > 0.5
     use_mag = par[PAR_USE_MAG] > 0.5
@@ -531,7 +535,7 @@ def run_filter(time, accel, gyro, pressure, mag, valid_acc, valid_p, valid_m, im
     nom_post[0] = nom
     P_prior[0] = P
     P_post[0] = P
-    for g in range(4):
+    for g in range(N_GROUPS):
         accepted[0, g] = -1
         nis[0, g] = np.nan
     corrected_rate(gyro[s0], nom, omega_a)
@@ -562,16 +566,19 @@ def run_filter(time, accel, gyro, pressure, mag, valid_acc, valid_p, valid_m, im
             dt_block = time[j1] - time[j0]
             hit = False
             extra = 0.0
+            extra_v = 0.0
             for i in range(j0, j1):
                 if impact[i]:
                     hit = True
                 extra += rate_var[i] * (time[i + 1] - time[i]) ** 2
+                extra_v += force_var[i] * (time[i + 1] - time[i]) ** 2
             corrected_rate(gyro[j0], nom, omega_a)
             system_matrix(Jp, Ju, omega_a, nom, par[PAR_TAU_D], par[PAR_TAU_V], F, extra > 0.0)
             Phi_sub = transition(F, dt_block, omega_a, eye)
             _process_noise(par, hit, dt_block, nom, Qd)
             for c in range(3):
                 Qd[X_TH + c, X_TH + c] += extra
+                Qd[X_V + c, X_V + c] += extra_v
             P = Phi_sub @ P @ Phi_sub.T + Qd
             symmetrise(P)
             Phi_epoch = Phi_sub @ Phi_epoch
@@ -644,7 +651,7 @@ def run_filter(time, accel, gyro, pressure, mag, valid_acc, valid_p, valid_m, im
         Phi[k] = Phi_epoch
         model_ok[k + 1] = n_ok / epoch_samples
         dx = np.zeros(NX)
-        for g in range(4):
+        for g in range(N_GROUPS):
             accepted[k + 1, g] = -1
             nis[k + 1, g] = np.nan
         minimum = par[PAR_MIN_VALID] * epoch_samples
@@ -724,6 +731,23 @@ def run_filter(time, accel, gyro, pressure, mag, valid_acc, valid_p, valid_m, im
             accepted[k + 1, GROUP_FIX] = 1 if ok else 0
             nis[k + 1, GROUP_FIX] = value
             fix_next += 1
+        # the probe cannot be inside a solid: where the corrected position is, the constraint
+        # sdf(p) >= 0 is active and applied as the measurement sdf = 0 (Simon 2010, the
+        # pseudo-measurement form of an inequality-constrained Kalman filter); without it an
+        # estimate pushed into a blade or a wall by a strike leaves the model's field and drifts
+        if par[PAR_SOLID_VAR] > 0.0:
+            for c in range(3):
+                corrected[c] = nom[N_P + c] + dx[X_P + c]
+            if sample_solids(field, corrected, time[i_end], solid) == STATUS_OK and solid[SOLID_DISTANCE] < 0.0:
+                for c in range(NX):
+                    H1[0, c] = 0.0
+                for c in range(3):
+                    H1[0, X_P + c] = solid[SOLID_NORMAL + c]
+                R1[0, 0] = par[PAR_SOLID_VAR]
+                y1[0] = -solid[SOLID_DISTANCE]
+                ok, value = joseph_update(dx, P, y1, H1, R1, 0.0)
+                accepted[k + 1, GROUP_SOLID] = 1 if ok else 0
+                nis[k + 1, GROUP_SOLID] = value
         inject(nom, dx)
         corrections[k + 1] = dx
         nom_post[k + 1] = nom

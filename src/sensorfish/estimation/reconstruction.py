@@ -21,15 +21,15 @@ from ..errors import InputError
 from ..fields.base import FLOW_DVDT, FLOW_GRADIENT, FLOW_PRESSURE, FLOW_SIZE, KIND_GRID, STATUS_OK
 from ..fields.sampling import sample_flow
 from ..physics.body import Fluid, body_model, sensor_fish
-from ..physics.rotation import rotation_matrix
+from ..physics.rotation import quaternion_from_matrix, rotation_matrix
 from ..sensors.instrument import load_profile
 from ..sensors.recording import (FLAG_ACCEL_SATURATED, FLAG_DUPLICATE_TIME, FLAG_GYRO_SATURATED, FLAG_NAN,
                                  FLAG_NON_MONOTONIC, FLAG_PRESSURE_SATURATED)
 from . import navigation as nav
-from .attitude import triad
+from .attitude import rotate_body, triad
 from .baselines import model_only, strapdown
 from .kalman import error_state_rts
-from .saturation import clipped_axes, fill_clipped_rates
+from .saturation import clipped_axes, fill_clipped_rates, runs
 from .metrics import inertial_velocity
 
 
@@ -68,6 +68,7 @@ class FilterSettings:
     # (sensorfish.estimation.saturation), else unknown beyond full scale
     filled_rate_sd: float = 2.0  # rad/s, 1-sigma of a reconstructed rate sample
     clipped_rate_sd: float = 200.0  # rad/s, 1-sigma of the rate beyond full scale of a clipped sample
+    clipped_accel_sd: float = 1000.0  # m/s^2, 1-sigma of the specific force beyond full scale of a saturated sample
     velocity_noise_psd: float = 1e-4  # (m/s)^2/s, white buffeting on the body velocity
     # sensors (None: recording metadata, then the device profile)
     accel_noise_density: float | None = None  # m/s^2/sqrt(Hz)
@@ -102,6 +103,16 @@ class FilterSettings:
     divergence_rejected_fraction: float = 0.5
     # faster than free fall from a 200 m head: no passage does that, the estimate has run away
     divergence_speed_m_s: float = 60.0
+    # re-alignment about the Earth's field after an episode of lost attitude
+    # (_filter_with_realignment): measured over up to realignment_window_epochs (at least
+    # realignment_min_epochs) after it, applied when larger than realignment_min_turn_deg
+    solid_constraint_sd: float = 0.02  # m, of the constraint that the probe is not inside a solid; 0: not applied
+    realignment: bool = True
+    realignment_window_epochs: int = 64
+    realignment_min_epochs: int = 8
+    realignment_min_turn_deg: float = 10.0
+    realignment_min_force: float = 1.5  # m/s^2, normal to the field, of the measured and the expected force
+    realignment_sd: float = 0.15  # rad, 1-sigma of a measured turn
 
     def __post_init__(self):
         for name in ("epoch_samples", "jacobian_samples", "magnetometer_every"):
@@ -159,6 +170,7 @@ class Diagnostics:
     divergence: list = dc_field(default_factory=list)
     impact_intervals: list = dc_field(default_factory=list)
     timings_s: dict = dc_field(default_factory=dict)
+    realignments: list = dc_field(default_factory=list)
 
     @property
     def diverged(self) -> bool:
@@ -170,6 +182,7 @@ class Diagnostics:
             "rejected": self.rejected, "nis_mean_over_dof": self.nis_mean,
             "model_available_fraction": self.model_available_fraction, "diverged": self.diverged,
             "divergence": self.divergence, "impact_intervals": self.impact_intervals, "timings_s": self.timings_s,
+            "realignments": self.realignments,
         }
 
 
@@ -374,8 +387,8 @@ def reconstruct(recording, field, release, *, body=None, fluid=None, settings: F
     gyro = np.ascontiguousarray(recording.gyro, dtype=float)
     if not np.all(np.isfinite(gyro[s0:])):
         raise InputError("recording gyro has non-finite samples after release: the attitude cannot be propagated")
-    gyro_filled, filled, clipped_any = _clipped_gyro(recording, gyro, flags, use_mag, profile)
-    rate_var = np.where(filled, settings.filled_rate_sd**2, np.where(clipped_any, settings.clipped_rate_sd**2, 0.0))
+    gyro_filled, filled, unknown_rate = _clipped_gyro(recording, gyro, flags, use_mag, profile)
+    rate_var = np.where(unknown_rate, settings.clipped_rate_sd**2, np.where(filled, settings.filled_rate_sd**2, 0.0))
     # the magnetometer was read for the rate; spinning faster than the sensor filters pass
     # faithfully, neither it nor the accelerometer is compared with the per-sample model
     valid_m &= ~filled
@@ -384,8 +397,12 @@ def reconstruct(recording, field, release, *, body=None, fluid=None, settings: F
     pressure = np.ascontiguousarray(np.nan_to_num(recording.pressure), dtype=float)
     impact_intervals = [(float(a), float(b)) for a, b in impacts]
     impact = _interval_mask(time_s, impact_intervals, settings.impact_padding_s)
-    impact |= (flags & FLAG_ACCEL_SATURATED) != 0
-    impact |= clipped_any & ~filled
+    accel_saturated = (flags & FLAG_ACCEL_SATURATED) != 0
+    impact |= accel_saturated
+    # a strike's impulse can exceed the accelerometer's range ten times over (field_data: 2400 g
+    # against 200 g): the velocity change beyond full scale was not measured
+    force_var = np.where(accel_saturated, settings.clipped_accel_sd**2, 0.0)
+    impact |= unknown_rate
     t_field = time_s + field_time_offset
 
     # initial state
@@ -444,23 +461,43 @@ def reconstruct(recording, field, release, *, body=None, fluid=None, settings: F
         raise InputError("a position fix falls on the release epoch; give it as the release point instead")
 
     E = n_epochs
-    out = dict(
-        nom_prior=np.zeros((E + 1, nav.NOM)), nom_post=np.zeros((E + 1, nav.NOM)),
-        P_prior=np.zeros((E + 1, nav.NX, nav.NX)), P_post=np.zeros((E + 1, nav.NX, nav.NX)),
-        Phi=np.zeros((E, nav.NX, nav.NX)), corrections=np.zeros((E + 1, nav.NX)),
-        nis=np.full((E + 1, 4), np.nan), accepted=np.full((E + 1, 4), -1, dtype=np.int8),
-        model_ok=np.zeros(E + 1), omega_out=np.zeros((E + 1, 3)),
-    )
+    out = _epoch_arrays(E)
     prepared = _time.perf_counter()
-    completed = nav.run_filter(
-        t_field, accel, gyro_filled, pressure, mag, valid_acc, valid_p, valid_m, impact, rate_var, s0, M, E,
-        settings.jacobian_samples, nom0, P0, model, field, par, inst.lever_a, inst.lever_p, earth,
-        fix_epoch, fix_position, fix_variance, out["nom_prior"], out["nom_post"], out["P_prior"], out["P_post"],
-        out["Phi"], out["corrections"], out["nis"], out["accepted"], out["model_ok"], out["omega_out"])
+
+    def run(k_start, n, nom_start, P_start, arrays):
+        """The filter over epochs k_start .. k_start + n into ``arrays`` (indexed from k_start)."""
+        return nav.run_filter(
+            t_field, accel, gyro_filled, pressure, mag, valid_acc, valid_p, valid_m, impact, rate_var, force_var,
+            s0 + k_start * M, M, n, settings.jacobian_samples, nom_start, P_start, model, field, par,
+            inst.lever_a, inst.lever_p, earth, fix_epoch - k_start, fix_position, fix_variance,
+            arrays["nom_prior"], arrays["nom_post"], arrays["P_prior"], arrays["P_post"], arrays["Phi"],
+            arrays["corrections"], arrays["nis"], arrays["accepted"], arrays["model_ok"], arrays["omega_out"])
+
+
+    def turn_for(kb, n_window, scratch):
+        posts = scratch["nom_post"][[0, -1]]
+        v_start, v_end = inertial_velocity(posts[:, nav.N_E:nav.N_E + 4], posts[:, nav.N_V:nav.N_V + 3])
+        return _window_alignment(posts[0], t_field, accel, mag, gyro_filled, valid_acc, valid_m, s0 + kb * M,
+                                 s0 + (kb + n_window) * M, v_start, v_end, inst.lever_a, inst.gravity, earth,
+                                 settings.realignment_min_force)
+
+    episodes = (_realignment_episodes(unknown_rate | filled | impact, unknown_rate, s0, M, E)
+                if use_mag and settings.realignment else [])
+    def carry(ka, kb):
+        """The attitude of epoch ka's post carried to epoch kb by the gyro alone."""
+        return _gyro_carried(out["nom_post"][ka], gyro_filled, t_field, s0 + ka * M, s0 + kb * M)[1][-1]
+
+    completed, realignments = _filter_with_realignment(run, out, nom0, P0, E, episodes, turn_for, carry,
+                                                       settings)
     filtered_at = _time.perf_counter()
     K = completed + 1
-    deltas, P_smooth = error_state_rts(out["P_post"][:K], out["P_prior"][:K], out["Phi"][:K - 1],
-                                       out["corrections"][:K])
+    # a re-alignment replaced the post at its epoch: the smoother runs on each side of it alone
+    # (the turn is no small correction the linear recursion could carry back through the impact)
+    deltas, P_smooth = np.zeros((K, nav.NX)), np.zeros((K, nav.NX, nav.NX))
+    cuts = sorted({d["epoch"] for d in realignments if d["applied"] and 0 < d["epoch"] < K})
+    for lo, hi in zip([0] + cuts, cuts + [K]):
+        deltas[lo:hi], P_smooth[lo:hi] = error_state_rts(out["P_post"][lo:hi], out["P_prior"][lo:hi],
+                                                         out["Phi"][lo:hi - 1], out["corrections"][lo:hi])
     nom_smooth = nav.smooth_nominal(out["nom_post"][:K], deltas, K)
     smoothed_at = _time.perf_counter()
 
@@ -475,7 +512,7 @@ def reconstruct(recording, field, release, *, body=None, fluid=None, settings: F
         sd_track = mo_track = Track(times, empty, np.full((K, 4), np.nan), empty, empty)
         mo_status = "not run"
     done = _time.perf_counter()
-    diagnostics = _diagnostics(settings, times, out, completed, E, impact_intervals, {
+    diagnostics = _diagnostics(settings, times, out, completed, E, impact_intervals, realignments, {
         "prepare": prepared - started, "filter": filtered_at - prepared, "smoother": smoothed_at - filtered_at,
         "baselines": done - smoothed_at,
     })
@@ -486,20 +523,23 @@ def reconstruct(recording, field, release, *, body=None, fluid=None, settings: F
 def _clipped_gyro(recording, gyro, flags, use_mag, profile):
     """Gyro with clipped axes reconstructed from the magnetometer where it can be (saturation.py).
 
-    Returns ``(rates, filled, clipped)``: the rates, the samples replaced and the samples with
-    any axis at full scale (or flagged saturated).
+    Returns ``(rates, filled, unknown)``: the rates, the samples with an axis replaced, and the
+    samples with an axis at full scale that was not replaced (or flagged saturated), whose rate
+    beyond full scale nothing measured. A blade strike's impulse clips the two short axes for a
+    few milliseconds inside the long axis's spin: those samples are both.
     """
     meta = recording.metadata
     span = _metadata_vector(meta, "gyroscope_range_si", 2)
     full_scale = float(np.max(np.abs(span))) if span is not None else profile.gyroscope.range_max
     clipped = clipped_axes(gyro, full_scale)
-    clipped_any = clipped.any(axis=1) | ((flags & FLAG_GYRO_SATURATED) != 0)
+    flagged = (flags & FLAG_GYRO_SATURATED) != 0
     if not (use_mag and clipped.any()):
-        return gyro, np.zeros(gyro.shape[0], dtype=bool), clipped_any
+        return gyro, np.zeros(gyro.shape[0], dtype=bool), clipped.any(axis=1) | flagged
     bandwidth = float(meta.get("magnetometer_bandwidth_hz", profile.magnetometer.bandwidth_hz))
     rates, filled = fill_clipped_rates(recording.time_s, gyro, clipped, recording.magnetometer, bandwidth,
                                        profile.filter_order, recording.sample_rate_hz * profile.oversample)
-    return np.ascontiguousarray(rates), filled, clipped_any
+    unknown = (clipped & ~filled).any(axis=1) | (flagged & ~filled.any(axis=1))
+    return np.ascontiguousarray(rates), filled.any(axis=1), unknown
 
 
 def _parameters(settings: FilterSettings, inst: _Instrument, field, use_mag: bool) -> np.ndarray:
@@ -539,6 +579,7 @@ def _parameters(settings: FilterSettings, inst: _Instrument, field, use_mag: boo
     par[nav.PAR_USE_MAG] = 1.0 if use_mag else 0.0
     par[nav.PAR_MIN_VALID] = settings.min_valid_fraction
     par[nav.PAR_MAG_EVERY] = settings.magnetometer_every
+    par[nav.PAR_SOLID_VAR] = settings.solid_constraint_sd**2
     return par
 
 
@@ -593,7 +634,177 @@ def _windows(times, values, window):
     return out
 
 
-def _diagnostics(settings, times, out, completed, n_epochs, impact_intervals, timings) -> Diagnostics:
+def _realignment_episodes(lost, unknown_rate, s0, M, n_epochs):
+    """(ka, kb, k_next) for each run of samples whose body rate or specific force was not
+    measured (a clipped gyro, a spin read from the magnetometer, an impact).
+
+    ``kb`` is the first epoch whose samples all follow the run (the accelerometer and the
+    magnetometer are compared with the model again), ``ka`` the first after the run's last
+    sample of unknown rate (where the attitude was lost; ``kb`` if it has none), ``k_next``
+    the last epoch before the next run starts.
+    """
+    found = runs(lost[s0:])
+    episodes = []
+    for index, (start, stop) in enumerate(found):
+        kb = -(-int(stop) // M) + 1
+        if kb >= n_epochs:
+            break
+        unknown = np.flatnonzero(unknown_rate[s0 + start:s0 + stop])
+        ka = -(-(int(start) + int(unknown[-1]) + 1) // M) if unknown.size else kb
+        next_lost = int(found[index + 1][0]) if index + 1 < len(found) else n_epochs * M
+        if episodes and ka <= episodes[-1][1]:
+            continue
+        episodes.append((ka, kb, next_lost // M))
+    return episodes
+
+
+def _filter_with_realignment(run, out, nom0, P0, n_epochs, episodes, turn_for, carry, settings):
+    """Forward pass, re-aligned about the Earth's field after each episode of lost attitude.
+
+    After a strike the attitude can be off by anything. The magnetometer fixes two of its three
+    degrees of freedom again; the third, a turn about the Earth's field, it cannot see (the
+    field is the same in body axes for every such turn), and the linearised filter keeps
+    whatever turn it has with a covariance that no longer admits the truth. ``turn_for``
+    measures that turn over the epochs after the episode (:func:`_turn_about_field`); when it
+    finds one, the state at ``ka`` (just after the rate was lost) is turned by it and the pass
+    runs again from there, so the spin between ``ka`` and ``kb`` carries the turned attitude
+    too (a turn about a fixed inertial axis commutes with the gyro's body-axes propagation and
+    leaves the magnetometer's reading unchanged). Returns (epochs completed, decisions).
+    """
+    k, nom, P = 0, nom0, P0
+    decisions = []
+    for ka, kb, k_next in episodes:
+        if ka < k:
+            continue
+        done = _run_resumed(run, out, k, kb - k, nom, P)
+        if done < kb - k:
+            return k + done, decisions
+        n_window = min(settings.realignment_window_epochs, k_next - kb)
+        turn = None
+        if n_window >= settings.realignment_min_epochs:
+            scratch = _epoch_arrays(n_window)
+            if run(kb, n_window, out["nom_post"][kb].copy(), out["P_post"][kb].copy(), scratch) == n_window:
+                turn = turn_for(kb, n_window, scratch)
+        if turn is not None:
+            # the whole correction at kb, the magnetometer's update there and the window's, as one
+            # inertial rotation D (C -> C D); carried back to ka by the gyro it is the same D
+            C_post = rotation_matrix(np.ascontiguousarray(out["nom_post"][kb, nav.N_E:nav.N_E + 4]))
+            C_carried = carry(ka, kb)
+            D = C_carried.T @ C_post @ turn.pop("D")
+            angle = float(np.degrees(np.arccos(np.clip((np.trace(D) - 1.0) / 2.0, -1.0, 1.0))))
+            applied = angle >= settings.realignment_min_turn_deg
+            decisions.append({"epoch": int(ka), "measured_from_epoch": int(kb), "applied": applied,
+                              "correction_deg": angle, **turn})
+            if applied:
+                nom, P = _turned(out["nom_post"][ka], out["P_post"][ka], D, settings.realignment_sd)
+                out["nom_post"][ka] = nom
+                out["P_post"][ka] = P
+                k = ka
+                continue
+        k, nom, P = kb, out["nom_post"][kb].copy(), out["P_post"][kb].copy()
+    done = _run_resumed(run, out, k, n_epochs - k, nom, P)
+    return k + done, decisions
+
+
+def _window_alignment(nom, time, accel, mag, gyro, valid_acc, valid_m, s_start, s_end, v_start, v_end, lever,
+                      gravity, earth, min_force):
+    """The attitude correction D (true C = C D, C inertial -> body) measured over the samples
+    ``[s_start, s_end)``: a TRIAD of window means, the magnetometer primary.
+
+    The attitude is carried from ``nom`` by the gyro alone, so every sample's vectors reach
+    the same (wrong) inertial frame: ``mean(C^T (b - b_m)) = D B`` and, for the specific force
+    less the accelerometer bias and the lever arm's ``w x (w x r) + w' x r``,
+    ``mean(C^T f) = D ((v_end - v_start) / T - g)``, whatever the flow did in between (T the
+    span). Unlike one epoch's TRIAD, this needs no model of the acceleration within the window.
+    Where the force normal to the field (measured or expected) is under ``min_force`` (m/s^2)
+    the turn about the field is undefined and None is returned.
+    """
+    accel_bias = nom[nav.N_BA:nav.N_BA + 3]
+    mag_bias = nom[nav.N_BM:nav.N_BM + 3]
+    rates, attitudes = _gyro_carried(nom, gyro, time, s_start, s_end)
+    force_sum, field_sum = np.zeros(3), np.zeros(3)
+    n_force = n_field = 0
+    for i in range(s_start, s_end):
+        w = rates[i - s_start]
+        C = attitudes[i - s_start]
+        if valid_acc[i]:
+            lo, hi = max(i - 1, s_start), i + 1
+            w_dot = (rates[hi - s_start] - rates[lo - s_start]) / (time[hi] - time[lo])
+            force_sum += C.T @ (accel[i] - accel_bias - np.cross(w, np.cross(w, lever)) - np.cross(w_dot, lever))
+            n_force += 1
+        if valid_m[i]:
+            field_sum += C.T @ (mag[i] - mag_bias)
+            n_field += 1
+    if n_force < 2 or n_field < 2:
+        return None
+    measured_force, measured_field = force_sum / n_force, field_sum / n_field
+    expected_force = (v_end - v_start) / (time[s_end] - time[s_start]) - gravity
+    earth_unit = earth / np.linalg.norm(earth)
+    normal = [float(np.linalg.norm(np.cross(f, u))) for f, u in ((measured_force, measured_field / np.linalg.norm(
+        measured_field)), (expected_force, earth_unit))]
+    if min(normal) < min_force:
+        return None
+    D = rotation_matrix(triad(measured_field, measured_force, earth, expected_force))
+    return {"D": D, "force_normal_measured": normal[0], "force_normal_expected": normal[1]}
+
+
+def _gyro_carried(nom, gyro, time, s_start, s_end):
+    """Body rates (corrected by ``nom``'s gyro bias and scale) and the attitude matrices carried
+    from ``nom`` by them alone (the filter's exact rotation step), at samples s_start .. s_end."""
+    rates = np.empty((s_end + 1 - s_start, 3))
+    attitudes = np.empty((s_end + 1 - s_start, 3, 3))
+    e = np.ascontiguousarray(nom[nav.N_E:nav.N_E + 4]).copy()
+    e_next = np.empty(4)
+    for i in range(s_start, s_end + 1):
+        nav.corrected_rate(gyro[i], nom, rates[i - s_start])
+    for i in range(s_start, s_end + 1):
+        attitudes[i - s_start] = rotation_matrix(e)
+        if i < s_end:
+            step = 0.5 * (rates[i - s_start] + rates[i + 1 - s_start]) * (time[i + 1] - time[i])
+            rotate_body(e, np.ascontiguousarray(step), e_next)
+            e[:] = e_next
+    return rates, attitudes
+
+
+def _run_resumed(run, out, k, n, nom, P):
+    """``run`` from epoch k on the output arrays, keeping what an earlier segment wrote at k."""
+    views = {key: value[k:] for key, value in out.items()}
+    if k == 0:
+        return run(k, n, nom, P, views)
+    kept = {key: out[key][k].copy() for key in ("nom_prior", "P_prior", "nis", "accepted", "model_ok")}
+    done = run(k, n, np.ascontiguousarray(nom), np.ascontiguousarray(P), views)
+    for key, value in kept.items():
+        out[key][k] = value
+    return done
+
+
+def _epoch_arrays(n):
+    """The filter's output arrays for n epochs (index 0 the starting state)."""
+    return dict(
+        nom_prior=np.zeros((n + 1, nav.NOM)), nom_post=np.zeros((n + 1, nav.NOM)),
+        P_prior=np.zeros((n + 1, nav.NX, nav.NX)), P_post=np.zeros((n + 1, nav.NX, nav.NX)),
+        Phi=np.zeros((n, nav.NX, nav.NX)), corrections=np.zeros((n + 1, nav.NX)),
+        nis=np.full((n + 1, nav.N_GROUPS), np.nan), accepted=np.full((n + 1, nav.N_GROUPS), -1, dtype=np.int8),
+        model_ok=np.zeros(n + 1), omega_out=np.zeros((n + 1, 3)),
+    )
+
+
+def _turned(nom, P, D, sd):
+    """``nom`` with its attitude C (inertial -> body) replaced by C D, inertial velocity kept, and
+    ``P`` with the attitude given the variance ``sd**2`` per axis and no correlation: it was
+    measured over a window (:func:`_window_alignment`), not filtered."""
+    turned = np.array(nom, dtype=float)
+    C = rotation_matrix(np.ascontiguousarray(nom[nav.N_E:nav.N_E + 4]))
+    turned[nav.N_E:nav.N_E + 4] = quaternion_from_matrix(C @ D)
+    nav._keep_inertial_velocity(np.ascontiguousarray(nom[nav.N_E:nav.N_E + 4]), turned)
+    P = np.array(P, dtype=float)
+    P[nav.X_TH:nav.X_TH + 3, :] = 0.0
+    P[:, nav.X_TH:nav.X_TH + 3] = 0.0
+    P[nav.X_TH:nav.X_TH + 3, nav.X_TH:nav.X_TH + 3] = sd**2 * np.eye(3)
+    return turned, P
+
+
+def _diagnostics(settings, times, out, completed, n_epochs, impact_intervals, realignments, timings) -> Diagnostics:
     accepted = out["accepted"][:completed + 1]
     nis = out["nis"][:completed + 1]
     summary_acc, summary_rej, summary_nis = {}, {}, {}
@@ -633,4 +844,5 @@ def _diagnostics(settings, times, out, completed, n_epochs, impact_intervals, ti
     return Diagnostics(
         epochs=int(n_epochs), epochs_completed=int(completed), accepted=summary_acc, rejected=summary_rej,
         nis_mean=summary_nis, model_available_fraction=float(np.mean(out["model_ok"][1:completed + 1])),
-        divergence=divergence, impact_intervals=[list(i) for i in impact_intervals], timings_s=timings)
+        divergence=divergence, impact_intervals=[list(i) for i in impact_intervals], timings_s=timings,
+        realignments=realignments)

@@ -53,8 +53,9 @@ def lowpass_response(frequency_hz, bandwidth_hz, order, filter_rate_hz):
     return gain * np.exp(1j * np.sign(f) * phase)
 
 
-def _runs(mask):
-    edges = np.flatnonzero(np.diff(np.r_[0, mask.astype(np.int8), 0]))
+def runs(mask):
+    """(start, stop) index pairs of the runs of True in a boolean sequence."""
+    edges = np.flatnonzero(np.diff(np.r_[0, np.asarray(mask).astype(np.int8), 0]))
     return list(zip(edges[::2], edges[1::2]))
 
 
@@ -70,18 +71,18 @@ def fill_clipped_rates(time_s, gyro, clipped, reference, bandwidth_hz, order, fi
     side (the gyro's filter transient) and read from ``margin`` samples either side. A run whose projection on the plane normal to
     the clipped axis is below ``min_projection`` of the field's magnitude (the field nearly
     along the spin axis: no angle to read) or has non-finite samples is left clipped.
-    Returns ``(rates, filled)``: the rates (n x 3) and the (n,) mask of filled samples.
+    Returns ``(rates, filled)``: the rates (n x 3) and the (n x 3) mask of the axes replaced.
     """
     time_s = np.asarray(time_s, float)
     rates = np.array(gyro, dtype=float, copy=True)
     reference = np.asarray(reference, float)
-    filled = np.zeros(time_s.shape[0], dtype=bool)
+    filled = np.zeros(rates.shape, dtype=bool)
     n = time_s.shape[0]
     # the axis clipped longest first: while it spins, the field also turns about the other
     # axes' planes, so their short clips (the impulse itself) cannot be read from it
     for a in np.argsort(-clipped.sum(axis=0), kind="stable"):
         a, b, c = _CYCLIC[a]
-        for start, stop in _runs(clipped[:, a]):
+        for start, stop in runs(clipped[:, a]):
             if filled[start:stop].any():
                 continue
             # the gyro's own anti-alias filter lags the jump into and out of the clip: the
@@ -106,5 +107,5 @@ def fill_clipped_rates(time_s, gyro, clipped, reference, bandwidth_hz, order, fi
             coupling = window[:, a] * (w[:, b] * z_true.real + w[:, c] * z_true.imag) / rho2
             w_a = -np.gradient(theta, t) + coupling
             rates[start:stop, a] = w_a[start - lo:stop - lo]
-            filled[start:stop] = True
+            filled[start:stop, a] = True
     return rates, filled

@@ -1,0 +1,174 @@
+"""Re-alignment after an episode of lost attitude, and the solid constraint (estimation.reconstruction).
+
+The window alignment is checked on a constructed motion whose attitude, rates, acceleration and
+sensor readings are known exactly; the field_data strike passages check what it is for: before it
+(round 3, benchmarks/RESULTS.md) their smoothed attitude was off by 73-134 degrees.
+"""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from sensorfish.estimation import FilterSettings, accuracy, consistency, read_truth_csv, reconstruct
+from sensorfish.estimation import navigation as nav
+from sensorfish.estimation.attitude import rotate_body, skew
+from sensorfish.estimation.reconstruction import _gyro_carried, _turned, _window_alignment
+from sensorfish.events.detect import detect_events
+from sensorfish.fields.base import SOLID_SIZE, STATUS_OK
+from sensorfish.fields.native import load_field
+from sensorfish.fields.sampling import sample_solids
+from sensorfish.physics.rotation import quaternion_from_matrix, rotation_matrix
+from sensorfish.sensors.recording import read_recording
+
+REPO = Path(__file__).resolve().parents[2]
+EARTH = np.array([1.98e-5, 0.0, 4.92e-5])
+GRAVITY = np.array([0.0, 0.0, 9.80665])
+LEVER = np.array([0.012, -0.004, 0.003])
+
+
+def rodrigues(axis, angle):
+    axis = np.asarray(axis, float) / np.linalg.norm(axis)
+    K = skew(axis)
+    return np.eye(3) + np.sin(angle) * K + (1.0 - np.cos(angle)) * (K @ K)
+
+
+def angle_deg(D):
+    return np.degrees(np.arccos(np.clip((np.trace(D) - 1.0) / 2.0, -1.0, 1.0)))
+
+
+def tumbling_motion(n=1024, rate_hz=2048.0, still=False, earth=EARTH):
+    """Rates, attitudes, accelerometer and magnetometer samples of a body tumbling while it
+    accelerates through the water (or, ``still``, does not; readings exact: no noise, no bias)."""
+    t = np.arange(n + 1) / rate_hz
+    omega = np.column_stack([8.0 + 3.0 * np.sin(9.0 * t), -4.0 * np.cos(5.0 * t), 2.5 + 0.0 * t])
+    omega_dot = np.column_stack([27.0 * np.cos(9.0 * t), 20.0 * np.sin(5.0 * t), 0.0 * t])
+    acceleration = np.column_stack([6.0 * np.sin(3.0 * t), -2.0 + 4.0 * t, 1.5 * np.cos(7.0 * t)])
+    if still:
+        acceleration[:] = 0.0
+    e = quaternion_from_matrix(rodrigues([0.3, -0.5, 0.8], 1.1))
+    attitudes = np.empty((n + 1, 3, 3))
+    e_next = np.empty(4)
+    for i in range(n + 1):
+        attitudes[i] = rotation_matrix(e)
+        if i < n:
+            rotate_body(e, np.ascontiguousarray(0.5 * (omega[i] + omega[i + 1]) / rate_hz), e_next)
+            e = e_next.copy()
+    accel = np.empty((n + 1, 3))
+    mag = np.empty((n + 1, 3))
+    for i in range(n + 1):
+        C = attitudes[i]
+        accel[i] = (C @ (acceleration[i] - GRAVITY) + np.cross(omega[i], np.cross(omega[i], LEVER))
+                    + np.cross(omega_dot[i], LEVER))
+        mag[i] = C @ earth
+    # the velocity change the samples integrate to (the window's mean is a sample mean)
+    dv = acceleration[:n].sum(axis=0) / rate_hz
+    return t, omega, attitudes, accel, mag, dv
+
+
+def nominal_with(C):
+    nom = np.zeros(nav.NOM)
+    nom[nav.N_E:nav.N_E + 4] = quaternion_from_matrix(C)
+    return nom
+
+
+@pytest.mark.parametrize("wrong", [rodrigues(EARTH, np.radians(140.0)), rodrigues([1.0, 2.0, -0.5], 2.0)],
+                         ids=["about the Earth's field", "general"])
+def test_window_alignment_recovers_the_attitude_error(wrong):
+    t, omega, attitudes, accel, mag, dv = tumbling_motion()
+    n = t.shape[0] - 1
+    valid = np.ones(n + 1, dtype=bool)
+    # C_hat = C_true wrong: the correction D with C_true = C_hat D is wrong^T
+    start = nominal_with(attitudes[0] @ wrong)
+    v0 = np.array([1.0, -0.5, 4.0])
+    found = _window_alignment(start, t, accel, mag, omega, valid, valid, 0, n, v0, v0 + dv, LEVER, GRAVITY, EARTH, 1.5)
+    assert found is not None
+    assert angle_deg(found["D"].T @ wrong.T) < 0.05
+    # the magnetometer alone cannot see the turn about the field: the specific force found it
+    if np.allclose(wrong @ EARTH, EARTH):
+        assert angle_deg(wrong) > 100.0
+
+
+def test_window_alignment_declines_a_force_along_the_field():
+    # a field along gravity and a probe that does not accelerate: the turn about the field is
+    # undefined (the specific force is along it) and no correction is claimed
+    along = np.array([0.0, 0.0, 5.0e-5])
+    t, omega, attitudes, accel, mag, dv = tumbling_motion(n=256, still=True, earth=along)
+    n = t.shape[0] - 1
+    valid = np.ones(n + 1, dtype=bool)
+    start = nominal_with(attitudes[0] @ rodrigues(along, 1.0))
+    assert _window_alignment(start, t, accel, mag, omega, valid, valid, 0, n, np.zeros(3), dv, LEVER, GRAVITY,
+                             along, 1.5) is None
+
+
+def test_a_fixed_inertial_turn_commutes_with_the_gyro():
+    """The re-alignment measures the correction at kb and applies it at ka: valid because
+    carrying C D by the gyro gives (C carried) D for any inertial rotation D."""
+    t, omega, attitudes, _, _, _ = tumbling_motion(n=512)
+    D = rodrigues([0.2, 0.9, -0.4], 1.7)
+    _, plain = _gyro_carried(nominal_with(attitudes[0]), omega, t, 0, 512)
+    _, turned = _gyro_carried(nominal_with(attitudes[0] @ D), omega, t, 0, 512)
+    np.testing.assert_allclose(turned[-1], plain[-1] @ D, atol=1e-10)
+    np.testing.assert_allclose(plain[-1], attitudes[-1], atol=1e-10)
+
+
+def test_turned_state_keeps_the_velocity_and_resets_the_attitude_covariance():
+    C = rodrigues([1.0, 0.0, 1.0], 0.7)
+    nom = nominal_with(C)
+    nom[nav.N_V:nav.N_V + 3] = [3.0, -1.0, 0.5]
+    P = np.eye(nav.NX) * 0.3 + 0.01
+    D = rodrigues(EARTH, 2.2)
+    turned, P_turned = _turned(nom, P, D, 0.1)
+    C_turned = rotation_matrix(np.ascontiguousarray(turned[nav.N_E:nav.N_E + 4]))
+    np.testing.assert_allclose(C_turned, C @ D, atol=1e-12)
+    np.testing.assert_allclose(C_turned @ EARTH, C @ EARTH, atol=1e-18)  # the magnetometer cannot tell
+    np.testing.assert_allclose(C_turned.T @ turned[nav.N_V:nav.N_V + 3], C.T @ nom[nav.N_V:nav.N_V + 3],
+                               atol=1e-12)
+    th = slice(nav.X_TH, nav.X_TH + 3)
+    np.testing.assert_allclose(P_turned[th, th], 0.01 * np.eye(3))
+    assert not P_turned[th, nav.X_P:nav.X_P + 3].any()
+    np.testing.assert_array_equal(P_turned[nav.X_P:nav.X_P + 3, nav.X_P:nav.X_P + 3], P[0:3, 0:3])
+    assert np.all(np.linalg.eigvalsh(P_turned) > 0.0)
+
+
+KAPLAN_STRIKES = ("kaplan_strike", "kaplan_scrape", "kaplan_wall_scrape", "kaplan_strikes_saturated")
+
+
+def _strike_passage(name, **settings):
+    recording = read_recording(REPO / "field_data" / name / "recording.h5")
+    truth = read_truth_csv(REPO / "field_data" / name / "truth.csv")
+    release = truth.position[np.searchsorted(truth.time_s, 1.0)]
+    impacts = [(e.t_start, e.t_end) for e in detect_events(recording) if e.kind in ("strike", "scrape")]
+    field = load_field(REPO / "cfd_fields" / "kaplan.h5").to_flow_field()
+    rec = reconstruct(recording, field, release, release_time=1.0, field_time_offset=-1.0, impacts=impacts,
+                      baselines=False, settings=FilterSettings(**settings))
+    return rec, truth, field
+
+
+@pytest.mark.parametrize("name", KAPLAN_STRIKES)
+def test_strike_passages_keep_their_attitude(name):
+    """Measured 12-29 degrees (benchmarks/RESULTS.md); without the re-alignment 73-134."""
+    rec, truth, _ = _strike_passage(name)
+    assert any(d["applied"] for d in rec.diagnostics.realignments)
+    s = rec.smoothed
+    metrics = accuracy(s.time_s, s.position, s.quaternion, s.velocity_inertial(), truth)
+    metrics.update(consistency(s.time_s, s.position, s.quaternion, s.velocity_body, s.covariance9, truth))
+    assert metrics["attitude_rmse_deg"] < 40.0
+    assert metrics["within_2sigma_all"] > 0.55
+
+
+def test_the_estimate_is_kept_out_of_the_solids():
+    rec, _, field = _strike_passage("kaplan_wall_scrape")
+    free, _, _ = _strike_passage("kaplan_wall_scrape", solid_constraint_sd=0.0)
+    out = np.empty(SOLID_SIZE)
+
+    def deepest(track):
+        depth = 0.0
+        for t, p in zip(track.time_s, track.position):
+            if sample_solids(field, np.ascontiguousarray(p), t - 1.0, out) == STATUS_OK:
+                depth = min(depth, out[0])
+        return depth
+
+    assert rec.diagnostics.accepted["solid_constraint"] > 0
+    assert deepest(rec.filtered) > -0.05
+    assert deepest(free.filtered) < -0.2  # the test can fail: unconstrained, the estimate goes into the wall
