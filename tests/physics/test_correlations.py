@@ -6,6 +6,7 @@ import pytest
 from sensorfish.physics.drag import (
     axial_drag_coefficient_table,
     cylinder_cross_flow_drag_coefficient,
+    inverse_cube_root,
     sphere_drag_coefficient,
 )
 from sensorfish.physics.low_re import brenner_translation_dyadic, jeffery_integrals
@@ -29,6 +30,25 @@ def test_cylinder_drag_tends_to_lamb_and_hoerner():
     assert cylinder_cross_flow_drag_coefficient(1e5) == pytest.approx(1.1, abs=0.01)
     # White (1991) gives C_D ~ 1.1-1.5 for Re 1e3-1e4 and ~ 10 at Re = 1
     assert 9 < cylinder_cross_flow_drag_coefficient(1.0) < 13
+
+
+EPS = np.finfo(float).eps
+
+
+def test_inverse_cube_root_is_correct_to_rounding():
+    x = np.concatenate([np.geomspace(1e-3, 1e12, 20001), np.random.default_rng(0).uniform(0.1, 1e8, 5000)])
+    y = np.array([inverse_cube_root(v) for v in x])
+    exact = np.power(x.astype(np.longdouble), np.longdouble(-1) / 3)  # 80-bit on x86, else float64 pow
+    assert np.max(np.abs((y - exact) / exact)) < 2 * EPS  # ~0.9 eps; a step fewer leaves 1.7e-5
+
+
+def test_cylinder_drag_high_re_term_matches_its_pow_form():
+    # the kernel forms White's Re^(-2/3) as inverse_cube_root(Re)^2; pow's own exponent is
+    # -2/3 rounded, which alone puts pow ~3 eps off the exact power by Re = 1e8
+    reynolds = np.geomspace(1.0, 1e8, 20001)
+    cd = np.array([cylinder_cross_flow_drag_coefficient(r) for r in reynolds])
+    with_pow = 1.1 + 10.0 * reynolds ** (-2.0 / 3.0)
+    assert np.max(np.abs(cd - with_pow) / with_pow) < 4 * EPS
 
 
 @pytest.mark.parametrize("correlation", [sphere_drag_coefficient, cylinder_cross_flow_drag_coefficient])

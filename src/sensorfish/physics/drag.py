@@ -66,17 +66,42 @@ def sphere_drag_coefficient(reynolds):
     return 24.0 / reynolds * (1.0 + 0.15 * reynolds**0.687) + 0.42 / (1.0 + 42500.0 * reynolds**-1.16)
 
 
+# Lomont's magic constant for the inverse cube root of a double: subtracting a third of the bit
+# pattern divides the exponent by -3 and starts within 3.5 % of x^(-1/3) for any normal x > 0
+_INVERSE_CUBE_ROOT_MAGIC = 0x553EF0FF289DD796
+
+
+@njit(cache=True)
+def inverse_cube_root(x):
+    """x^(-1/3) for a finite x > 0, within about one ulp.
+
+    The strip drag needs Re^(-2/3) at every node of every right-hand side, where libm's pow
+    costs ~15 ns and np.cbrt (libm cbrt) no less. With the residual r = 1 - x y^3, the root is
+    y (1 - r)^(-1/3) = y (1 + r/3 + 2 r^2/9 + 14 r^3/81 + ...); two steps of that series cut
+    at r^3 converge at fourth order from the bit-pattern start (3.4e-2 -> 1.7e-5 -> rounding)
+    with no division, ~6 ns.
+    """
+    y = np.int64(_INVERSE_CUBE_ROOT_MAGIC - np.float64(x).view(np.int64) // 3).view(np.float64)
+    for _ in range(2):
+        r = 1.0 - x * (y * y * y)
+        y += y * r * (1.0 / 3.0 + r * (2.0 / 9.0 + r * (14.0 / 81.0)))
+    return y
+
+
 @njit(cache=True)
 def cylinder_cross_flow_drag_coefficient(reynolds):
     """Cross-flow drag of a circular cylinder per unit length, Lamb (Re -> 0) to Hoerner's 1.1."""
     if reynolds <= 0.0:
         return np.inf
-    high = CROSS_FLOW_CD_HIGH_RE + 10.0 * reynolds ** (-2.0 / 3.0)
+    lamb = 0.0
+    if reynolds < 1.0:
+        lamb = 8.0 * np.pi / (reynolds * (2.002 - np.log(reynolds)))
+        if reynolds <= 0.1:
+            return lamb
+    r = inverse_cube_root(reynolds)
+    high = CROSS_FLOW_CD_HIGH_RE + 10.0 * (r * r)  # White's 10 Re^(-2/3)
     if reynolds >= 1.0:
         return high
-    lamb = 8.0 * np.pi / (reynolds * (2.002 - np.log(reynolds)))
-    if reynolds <= 0.1:
-        return lamb
     s = np.log10(reynolds) + 1.0  # 0 at Re = 0.1, 1 at Re = 1
     w = s * s * (3.0 - 2.0 * s)
     return (1.0 - w) * lamb + w * high
