@@ -29,6 +29,25 @@ def test_turbulent_cylinder_law_is_theodorsen_regier(reynolds):
     assert rotating_cylinder_friction_coefficient(reynolds) == pytest.approx(max(expected, 4 / reynolds), rel=1e-10)
 
 
+def theodorsen_regier_root(reynolds):
+    """s = 1/sqrt(C_f) of the turbulent law: brentq to its float64 floor, then a Newton step in
+    long double (80-bit on x86; elsewhere the reference is brentq's, good to a few eps)."""
+    s = brentq(lambda s: s + 0.6 - 4.07 * np.log10(reynolds / s), 1.0, 100.0, xtol=1e-15, rtol=4 * np.finfo(float).eps)
+    s, re = np.longdouble(s), np.longdouble(reynolds)
+    c, offset, ln10 = np.longdouble("4.07"), np.longdouble("0.6"), np.log(np.longdouble(10))
+    return s - (s + offset - c * np.log10(re / s)) / (1 + c / (s * ln10))
+
+
+def test_turbulent_root_is_converged_to_machine_precision():
+    # the iteration count is set by the worst start over Re >= 50: one step fewer is ~5e-10 off
+    reynolds = np.concatenate([[50.0, 50.0 * (1 + 1e-12)], np.geomspace(50.0, 1e8, 1500)])
+    cf = np.array([rotating_cylinder_friction_coefficient(r) for r in reynolds])
+    s = np.array([theodorsen_regier_root(r) for r in reynolds])
+    expected = np.maximum(1 / (s * s), 4 / reynolds.astype(np.longdouble))
+    error = np.abs((cf - expected) / expected).astype(float)
+    assert error.max() < 8 * np.finfo(float).eps  # ~4 eps: rounding of ln Re and the constants
+
+
 def test_friction_is_continuous_and_monotonic_in_spin_rate():
     a = 0.01225
     omega = np.geomspace(1e-3, 3e3, 4000)

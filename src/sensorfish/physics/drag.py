@@ -140,17 +140,33 @@ def axial_drag_speed_factor(speed, diameter, kinematic_viscosity, cd_high_re, k_
     return cd_high_re * speed + 4.0 * k_axial * kinematic_viscosity / diameter
 
 
+# Theodorsen-Regier with s = 1/sqrt(C_f) and k = 4.07 / ln 10 reads s + k ln s = k ln Re - 0.6, so
+# s = k w where w + ln w = z = ln Re - 0.6 / k - ln k: w is Wright's omega function of z
+_THEODORSEN_K = 4.07 / np.log(10.0)
+_THEODORSEN_Z0 = 0.6 / _THEODORSEN_K + np.log(_THEODORSEN_K)
+
+
 @njit(cache=True)
 def rotating_cylinder_friction_coefficient(reynolds):
-    """C_f of a cylinder spinning about its axis: max(4/Re, Theodorsen-Regier turbulent) (module docstring)."""
+    """C_f of a cylinder spinning about its axis: max(4/Re, Theodorsen-Regier turbulent) (module docstring).
+
+    The turbulent root is Wright's omega w(z) (see ``_THEODORSEN_K``), found as in Lawrence,
+    Corless & Jeffrey (2012, ACM TOMS Algorithm 917): the asymptotic start z - ln z + ln z / z,
+    within 2.7 % for z >= 3 (Re >= 50), and Fritsch, Shafer & Crowley's (1973) fourth-order
+    iteration, twice (2.7e-2 -> 2e-9 -> rounding). Four logarithms in all, against six log10
+    and twelve divisions for the Newton iteration on s it replaces.
+    """
     laminar = 4.0 / reynolds
     if reynolds < 50.0:  # the turbulent law has no meaning (nor a positive root) this low
         return laminar
-    # Newton on f(s) = s + 0.6 - 4.07 log10(Re / s), s = 1/sqrt(C_f), from one fixed-point step;
-    # four steps reach machine precision for Re >= 50
-    s = max(4.07 * np.log10(reynolds / (4.07 * np.log10(reynolds))) - 0.6, 1.0)
-    for _ in range(4):
-        s -= (s + 0.6 - 4.07 * np.log10(reynolds / s)) / (1.0 + 4.07 / (s * np.log(10.0)))
+    z = np.log(reynolds) - _THEODORSEN_Z0
+    lz = np.log(z)
+    w = z - lz + lz / z
+    for _ in range(2):
+        r = z - w - np.log(w)
+        q = 2.0 * (1.0 + w) * (1.0 + w + (2.0 / 3.0) * r)
+        w *= 1.0 + r * (q - r) / ((1.0 + w) * (q - 2.0 * r))
+    s = _THEODORSEN_K * w
     turbulent = 1.0 / (s * s)
     return max(laminar, turbulent)
 
