@@ -128,6 +128,9 @@ def high_re_drag_into(body, velocity_rel, omega_rel, gradient_body, out):
     strain_zx = 0.5 * (gradient_body[2, 0] + gradient_body[0, 2])
     friction_radius = -1.0
     friction_per_length = 0.0
+    # sums in locals, not in out[]: the compiler cannot rule out out aliasing the body's strip
+    # arrays, so it would store and reload the four sums at every node
+    sum_y = sum_z = sum_roll = sum_pitch = sum_yaw = 0.0
     for k in range(body.strip_x.shape[0]):
         x = body.strip_x[k]
         radius = body.strip_radius[k]
@@ -138,14 +141,15 @@ def high_re_drag_into(body, velocity_rel, omega_rel, gradient_body, out):
         factor = -0.5 * rho * section * cylinder_drag_speed_factor(speed, section, nu) * body.strip_weight[k]
         force_y = factor * rel_y
         force_z = factor * rel_z
-        out[1] += force_y
-        out[2] += force_z
-        out[4] += -x * force_z
-        out[5] += x * force_y
+        sum_y += force_y
+        sum_z += force_z
+        sum_pitch += -x * force_z
+        sum_yaw += x * force_y
         if radius != friction_radius:  # a cylinder's strips share one radius: evaluate the law once
             friction_radius = radius
             friction_per_length = roll_friction_torque_per_length(omega_rel[0], radius, rho, body.viscosity)
-        out[3] += friction_per_length * body.strip_weight[k]
+        sum_roll += friction_per_length * body.strip_weight[k]
+    out[1], out[2], out[3], out[4], out[5] = sum_y, sum_z, sum_roll, sum_pitch, sum_yaw
     if body.shape == SHAPE_CYLINDER:
         out[3] += disk_friction_moment(omega_rel[0], 0.5 * body.diameter, rho, body.viscosity)
 
