@@ -1220,16 +1220,18 @@ diagnosis):
   four full flow samples (~0.4 us each) and four 16-station strip-drag integrals with a
   Reynolds-dependent coefficient per station; two threads, and even two independent
   processes, give this machine ~1.1-1.3x one core's throughput on the tracker. The step is
-  0.17-0.35x as fast as the NumPy passive tracer's (target: faster). The speed-up per step
+  0.17-0.35x as fast as the NumPy passive tracer's (target: faster); session 4's cheaper drag and
+  roll-friction laws gave 1.1-1.17x. The speed-up per step
   against the reference engine is 540-1740x (target 300x met), passive tracers 2.5-4.6e6
   steps/s (target 2.5e6 met).
 * **Reconstruction accuracy** (`RESULTS.md`, "Reconstruction"): met on a Kaplan passage with a
   0.2 m/s CFD error (0.049 m, a third of the model-only 0.163 m; 0.82 deg; 97 % inside 2 sigma;
   asserted) and on `kaplan_clean`; on `kaplan_cfd_error` position, attitude and coverage are met
   given its CFD-error level but not "1/3 of the better baseline" (0.168 m against 0.149 m). Through
-  saturating blade strikes the attitude is lost (22-134 deg, coverage 26-52 %): after a strike the
-  filter settles on one of two orientations that differ by a rotation about the Earth's field,
-  which the magnetometer cannot see (rounds 4 and 5 in RESULTS.md, reverted).
+  saturating blade strikes the attitude now comes back after the strike (re-alignment about the
+  Earth's field and a solid constraint, round 6: 12-29 deg, was 22-134 deg; 60-84 % inside 2
+  sigma), the position does not (0.5-3.2 m): the velocity change lost in the clipped accelerometer
+  samples leaves a horizontal offset that nothing after the strike observes without a recovery fix.
 * **Event detection on the synthetic deployments** (`RESULTS.md`, `score_field_data.py`): the
   precision/recall and timing targets are met (strike, scrape, shear, nadir 1.00/1.00; strike peak
   time <= 1.95 ms), with two caveats: the truth's "resolvable" rule applies the detector's own
