@@ -136,6 +136,11 @@ def test_committed_sample_is_what_its_generator_makes(fields, name):
     stored = load_field(Path(__file__).resolve().parents[2] / "cfd_fields" / f"{name}.h5")
     made = fields[name]
     assert stored.shape == made.shape and stored.dtype == made.dtype
-    np.testing.assert_array_equal(stored.velocity, made.velocity)
+    # to the stored precision, not bit for bit: the generators call NumPy's transcendental
+    # functions, whose last bit moves between NumPy releases (2.4.6 moved four near-zero
+    # spillway values by 2e-12 m/s); a changed generator moves values by far more
+    resolution = np.finfo(stored.dtype).eps * np.nanmax(np.abs(stored.velocity))
+    np.testing.assert_allclose(stored.velocity, made.velocity, rtol=0.0, atol=resolution)
+    assert np.array_equal(np.isnan(stored.velocity), np.isnan(made.velocity))
     np.testing.assert_array_equal(stored.solids.tag, made.solids.tag)
     assert stored.solids.names == made.solids.names and stored.frame == made.frame
