@@ -18,7 +18,7 @@ import numpy as np
 from scipy import stats
 
 from ..errors import InputError
-from ..fields.base import FLOW_DVDT, FLOW_GRADIENT, FLOW_PRESSURE, FLOW_SIZE, KIND_GRID, STATUS_OK
+from ..fields.base import FLOW_DVDT, FLOW_GRADIENT, FLOW_SIZE, KIND_GRID, STATUS_OK
 from ..fields.sampling import sample_flow
 from ..physics.body import Fluid, body_model, sensor_fish
 from ..physics.rotation import quaternion_from_matrix, rotation_matrix
@@ -473,7 +473,6 @@ def reconstruct(recording, field, release, *, body=None, fluid=None, settings: F
             arrays["nom_prior"], arrays["nom_post"], arrays["P_prior"], arrays["P_post"], arrays["Phi"],
             arrays["corrections"], arrays["nis"], arrays["accepted"], arrays["model_ok"], arrays["omega_out"])
 
-
     def turn_for(kb, n_window, scratch):
         posts = scratch["nom_post"][[0, -1]]
         v_start, v_end = inertial_velocity(posts[:, nav.N_E:nav.N_E + 4], posts[:, nav.N_V:nav.N_V + 3])
@@ -483,6 +482,7 @@ def reconstruct(recording, field, release, *, body=None, fluid=None, settings: F
 
     episodes = (_realignment_episodes(unknown_rate | filled | impact, unknown_rate, s0, M, E)
                 if use_mag and settings.realignment else [])
+
     def carry(ka, kb):
         """The attitude of epoch ka's post carried to epoch kb by the gyro alone."""
         return _gyro_carried(out["nom_post"][ka], gyro_filled, t_field, s0 + ka * M, s0 + kb * M)[1][-1]
@@ -659,17 +659,18 @@ def _realignment_episodes(lost, unknown_rate, s0, M, n_epochs):
 
 
 def _filter_with_realignment(run, out, nom0, P0, n_epochs, episodes, turn_for, carry, settings):
-    """Forward pass, re-aligned about the Earth's field after each episode of lost attitude.
+    """Forward pass, re-aligned after each episode of lost attitude (``episodes`` from
+    :func:`_realignment_episodes`).
 
     After a strike the attitude can be off by anything. The magnetometer fixes two of its three
     degrees of freedom again; the third, a turn about the Earth's field, it cannot see (the
     field is the same in body axes for every such turn), and the linearised filter keeps
     whatever turn it has with a covariance that no longer admits the truth. ``turn_for``
-    measures that turn over the epochs after the episode (:func:`_turn_about_field`); when it
-    finds one, the state at ``ka`` (just after the rate was lost) is turned by it and the pass
-    runs again from there, so the spin between ``ka`` and ``kb`` carries the turned attitude
-    too (a turn about a fixed inertial axis commutes with the gyro's body-axes propagation and
-    leaves the magnetometer's reading unchanged). Returns (epochs completed, decisions).
+    measures the whole correction over the epochs after ``kb`` (:func:`_window_alignment`);
+    composed with the gyro-carried attitude (``carry``), it is applied to the state at ``ka``
+    (just after the rate was lost) and the pass runs again from there, so the spin between
+    ``ka`` and ``kb`` carries it too: a fixed inertial rotation commutes with the gyro's
+    body-axes propagation. Returns (epochs completed, one record per measured correction).
     """
     k, nom, P = 0, nom0, P0
     decisions = []
