@@ -490,9 +490,10 @@ def run_filter(time, accel, gyro, pressure, mag, valid_acc, valid_p, valid_m, im
     ``time`` is in the field's clock. ``rate_var[i]`` ((rad/s)^2) is the variance of the
     body rate of sample ``i`` beyond the gyro's noise (clipped or reconstructed samples,
     :mod:`sensorfish.estimation.saturation`); it enters the attitude error as a random
-    walk, ``rate_var dt^2`` per sample; ``force_var[i]`` ((m/s^2)^2), the variance of the specific
-    force beyond the accelerometer's full scale, enters the velocity error the same way. Returns the number of epochs completed (``n_epochs``
-    unless the state or covariance became non-finite, which stops the pass).
+    walk, ``rate_var dt^2`` per sample; ``force_var[i]`` ((m/s^2)^2), the variance of the
+    specific force beyond the accelerometer's full scale, enters the velocity error the same
+    way. Returns the number of epochs completed (``n_epochs`` unless the state or covariance
+    became non-finite, which stops the pass).
     """
     state13 = np.empty(13)
     deriv = np.empty(13)
