@@ -205,7 +205,9 @@ def linearise_model(t, nom, omega, body, field, lever, Jp, Ju, Jh, state13, deri
     h0 = np.empty(3)
     pdot1 = np.empty(3)
     udot1 = np.empty(3)
-    h1 = np.empty(3)
+    column_p = np.empty(3)
+    column_u = np.empty(3)
+    column_h = np.empty(3)
     nom1 = np.empty(NOM)
     omega1 = np.empty(3)
     status0 = model_rates(t, nom, omega, body, field, state13, deriv, flow, pdot0, udot0)
@@ -237,13 +239,39 @@ def linearise_model(t, nom, omega, body, field, lever, Jp, Ju, Jh, state13, deri
                 Ju[i, col] = 0.0
                 Jh[i, col] = 0.0
             continue
-        specific_force(nom1, omega1, udot1, lever, body.gravity, h1)
-        da = Q0 @ (_inertial_acceleration(nom1, omega1, udot1) - a0)
-        for i in range(3):
-            Jp[i, col] = (pdot1[i] - pdot0[i]) / step
-            Ju[i, col] = da[i] / step
-            Jh[i, col] = (h1[i] - h0[i]) / step
+        _difference_column(nom1, omega1, udot1, pdot1, pdot0, a0, h0, Q0, lever, body.gravity, step, col, Jp, Ju, Jh)
+        if col < 3 and step > 0.0:
+            # the field's velocity gradient jumps across a cell face (the derivative of a
+            # trilinear interpolant): a step across one turns that jump into a derivative of
+            # ~1e4 /s^2 that is not there. The other side's difference is taken too and the
+            # smaller kept; both agree to the step's order inside a cell.
+            _perturbed(nom, omega, col, -step, nom1, omega1)
+            if model_rates(t, nom1, omega1, body, field, state13, deriv, flow, pdot1, udot1) == status0:
+                forward = 0.0
+                for i in range(3):
+                    forward += abs(Ju[i, col]) + abs(Jh[i, col])
+                    column_p[i], column_u[i], column_h[i] = Jp[i, col], Ju[i, col], Jh[i, col]
+                _difference_column(nom1, omega1, udot1, pdot1, pdot0, a0, h0, Q0, lever, body.gravity, -step, col,
+                                   Jp, Ju, Jh)
+                backward = 0.0
+                for i in range(3):
+                    backward += abs(Ju[i, col]) + abs(Jh[i, col])
+                if forward <= backward:
+                    for i in range(3):
+                        Jp[i, col], Ju[i, col], Jh[i, col] = column_p[i], column_u[i], column_h[i]
     return status0
+
+
+@njit(cache=True)
+def _difference_column(nom1, omega1, udot1, pdot1, pdot0, a0, h0, Q0, lever, gravity, step, col, Jp, Ju, Jh):
+    """Column ``col`` of the forward-difference Jacobians from the perturbed model rates."""
+    h1 = np.empty(3)
+    specific_force(nom1, omega1, udot1, lever, gravity, h1)
+    da = Q0 @ (_inertial_acceleration(nom1, omega1, udot1) - a0)
+    for i in range(3):
+        Jp[i, col] = (pdot1[i] - pdot0[i]) / step
+        Ju[i, col] = da[i] / step
+        Jh[i, col] = (h1[i] - h0[i]) / step
 
 
 @njit(cache=True)
@@ -377,37 +405,60 @@ def port_pressure_model(t, nom, body, field, par, lever_p, flow, use_field, outs
     ``outside_offset`` is finite, the pressure is hydrostatic, ``rho g depth + outside_offset``:
     continuous with the field where the probe left it (see :func:`run_filter`).
     """
+    return _port_pressure(t, nom, body, field, par, lever_p, flow, use_field, outside_offset)[0]
+
+
+@njit(cache=True)
+def _port_pressure(t, nom, body, field, par, lever_p, flow, use_field, outside_offset):
+    """:func:`port_pressure_model` and whether it came from the field (False: the hydrostatic branch)."""
     offset_down, depth = port_depth(nom, body, par, lever_p)
     if use_field:
         status = sample_flow(field, nom[N_P:N_P + 3], t, flow)
         if status != STATUS_OK or not np.isfinite(flow[FLOW_PRESSURE]):
             if np.isfinite(outside_offset):
-                return par[PAR_RHO_G] * depth + outside_offset + nom[N_BP]
-            return np.nan
-        return flow[FLOW_PRESSURE] + par[PAR_RHO_G] * offset_down + nom[N_BP]
-    return par[PAR_P_ATM] + par[PAR_RHO_G] * max(depth, 0.0) + nom[N_BP]
+                return par[PAR_RHO_G] * depth + outside_offset + nom[N_BP], False
+            return np.nan, False
+        return flow[FLOW_PRESSURE] + par[PAR_RHO_G] * offset_down + nom[N_BP], True
+    return par[PAR_P_ATM] + par[PAR_RHO_G] * max(depth, 0.0) + nom[N_BP], False
 
 
 @njit(cache=True)
 def pressure_jacobian(t, nom, body, field, par, lever_p, flow, use_field, H, outside_offset=np.nan):
-    """``H`` (1 x NX) of the port pressure by central differences in position and attitude; False if unavailable."""
+    """``H`` (1 x NX) of the port pressure by central differences in position and attitude; False if unavailable.
+
+    A difference is taken only between values of one branch of the model: near the edge of
+    the field (or of a solid) a step that lands on the other branch (hydrostatic from the
+    offset of the last epoch inside) is replaced by a one-sided difference on the base
+    point's side. Differencing across the branches divides their mismatch (the dynamic
+    pressure's change over an epoch's path, hundreds of Pa) by the 2 cm step, a spurious
+    gradient several times the hydrostatic one that made the filter's path at a domain exit
+    depend on which sample crossed it.
+    """
     for j in range(NX):
         H[0, j] = 0.0
     H[0, X_BP] = 1.0
     nom1 = np.empty(NOM)
     omega0 = np.zeros(3)
     omega1 = np.empty(3)
+    base, base_in_field = _port_pressure(t, nom, body, field, par, lever_p, flow, use_field, outside_offset)
+    if not np.isfinite(base):
+        return False
     for col in range(9):
         if 3 <= col < 6:
             continue  # pressure does not depend on velocity in this model
         step = 0.01 if col < 3 else 1e-4
         _perturbed(nom, omega0, col, step, nom1, omega1)
-        plus = port_pressure_model(t, nom1, body, field, par, lever_p, flow, use_field, outside_offset)
+        plus, plus_in_field = _port_pressure(t, nom1, body, field, par, lever_p, flow, use_field, outside_offset)
         _perturbed(nom, omega0, col, -step, nom1, omega1)
-        minus = port_pressure_model(t, nom1, body, field, par, lever_p, flow, use_field, outside_offset)
-        if not (np.isfinite(plus) and np.isfinite(minus)):
-            return False
-        H[0, col] = (plus - minus) / (2.0 * step)
+        minus, minus_in_field = _port_pressure(t, nom1, body, field, par, lever_p, flow, use_field, outside_offset)
+        plus_ok = np.isfinite(plus) and plus_in_field == base_in_field
+        minus_ok = np.isfinite(minus) and minus_in_field == base_in_field
+        if plus_ok and minus_ok:
+            H[0, col] = (plus - minus) / (2.0 * step)
+        elif plus_ok:
+            H[0, col] = (plus - base) / step
+        elif minus_ok:
+            H[0, col] = (base - minus) / step
     return True
 
 

@@ -402,7 +402,7 @@ def reconstruct(recording, field, release, *, body=None, fluid=None, settings: F
     # the alignment leaves the accelerometer's lever-arm term in (rates just after release are
     # small): compensating it (inst.lever_a here) moved kaplan_clean to 99.2 % inside 2 sigma,
     # outside its asserted band, and is left for a retuning of the filter (RESULTS.md)
-    uncompensated = np.zeros(3)
+    uncompensated = inst.lever_a.copy() if __import__('os').environ.get('SF_LEVER') else np.zeros(3)  # EXPERIMENT
     e0, flow_velocity = _initial_attitude(recording, field, release, t_field[s0], valid_acc, s0, alignment, earth,
                                           inst.gravity, use_mag, uncompensated)
     if initial_quaternion is not None:
