@@ -198,3 +198,70 @@ def test_transition_of_a_fast_spin_is_the_exact_exponential():
     nav.system_matrix(Jp, Ju, slow, nominal_state(), 0.1, 0.5, F)
     np.testing.assert_array_equal(nav.transition(F, dt, slow, np.eye(nav.NX)),
                                   np.eye(nav.NX) + F * dt + 0.5 * (F * dt) @ (F * dt))
+
+
+def _linearised(field, nom, omega, model):
+    Jp, Ju, Jh = np.zeros((3, 15)), np.zeros((3, 15)), np.zeros((3, 15))
+    status = nav.linearise_model(0.0, nom, omega, model, field, np.array([0.012, 0.0, 0.0]), Jp, Ju, Jh,
+                                 np.empty(13), np.empty(13), np.empty(FLOW_SIZE))
+    assert status == 0
+    return Ju.copy(), Jh.copy()
+
+
+def test_position_jacobian_is_not_differenced_across_a_cell_face():
+    """The velocity gradient of a trilinear field jumps at a cell face; a 1e-4 m step across one
+    read that jump as a derivative of ~1e4 /s^2 (it made the Kaplan reconstructions jump between
+    two outcomes on a 0.01 deg change of the start attitude). Next to a face the position columns
+    must equal those a little further inside the same cell."""
+    from sensorfish.estimation.synthetic import gridded_analytic
+
+    def velocity(X, Y, Z, t):
+        return 3.0 + 0.8 * Y ** 2, 0.2 * X * Y, 0.0 * X
+
+    spacing = 0.25
+    field = gridded_analytic(velocity, [(-2.0, 2.0), (-2.0, 2.0), (-2.0, 2.0)], spacing).to_flow_field()
+    model = body_model(sensor_fish(), Fluid())
+    face = 0.5  # a grid plane in y
+    columns = []
+    for y in (face - 3e-5, face - 2e-3):
+        nom = nominal_state()
+        nom[nav.N_P:nav.N_P + 3] = (0.1, y, 0.3)
+        nom[nav.N_DV:nav.N_DV + 3] = 0.0
+        columns.append(_linearised(field, nom, np.array([0.4, -0.3, 0.8]), model))
+    (Ju_face, Jh_face), (Ju_inside, Jh_inside) = columns
+    scale = np.abs(Ju_inside[:, :3]).max()
+    assert scale > 0.1  # the shear gives the model a real position dependence
+    np.testing.assert_allclose(Ju_face[:, :3], Ju_inside[:, :3], atol=0.05 * scale)
+    np.testing.assert_allclose(Jh_face[:, :3], Jh_inside[:, :3], atol=0.05 * np.abs(Jh_inside[:, :3]).max())
+
+
+def test_pressure_jacobian_at_the_edge_of_the_field_stays_on_one_branch(kaplan):
+    """Within one step of the field's edge the pressure is differenced on the base point's branch:
+    the hydrostatic continuation outside starts from the offset of the last epoch inside, and its
+    mismatch (here 800 Pa) over the 2 cm step is not a pressure gradient."""
+    model = body_model(sensor_fish(), Fluid())
+    par = np.zeros(nav.PAR_SIZE)
+    par[nav.PAR_RHO_G] = 1000.0 * 9.80665
+    par[nav.PAR_P_ATM] = 101325.0
+    port = np.zeros(3)
+    flow = np.empty(FLOW_SIZE)
+    nom = nominal_state()
+    nom[nav.N_E:nav.N_E + 4] = (0.0, 0.0, 0.0, 1.0)
+    top = float(kaplan.z[-1])
+    inside, edge = None, None
+    for radius in np.linspace(0.3, 2.5, 23):
+        nom[nav.N_P:nav.N_P + 3] = (radius, 0.0, top - 0.004)
+        edge = nav.port_pressure_model(0.0, nom, model, kaplan, par, port, flow, True)
+        if np.isfinite(edge):
+            break
+    assert np.isfinite(edge), "no fluid point found just inside the field's top"
+    _, depth = nav.port_depth(nom, model, par, port)
+    outside_offset = edge - par[nav.PAR_RHO_G] * depth + 800.0
+    H = np.zeros((1, nav.NX))
+    assert nav.pressure_jacobian(0.0, nom, model, kaplan, par, port, flow, True, H, outside_offset)
+    # the field's own gradient, from two points inside
+    below = nom.copy()
+    below[nav.N_P + 2] -= 0.01
+    inward = (edge - nav.port_pressure_model(0.0, below, model, kaplan, par, port, flow, True)) / 0.01
+    # across the branches the central difference would be inward + 800 / 0.02 = inward + 4e4 Pa/m
+    assert abs(H[0, nav.X_P + 2] - inward) < 0.05 * abs(inward) + 200.0

@@ -399,12 +399,8 @@ def reconstruct(recording, field, release, *, body=None, fluid=None, settings: F
 
     # initial state
     alignment = max(1, int(round(settings.alignment_s * recording.sample_rate_hz)))
-    # the alignment leaves the accelerometer's lever-arm term in (rates just after release are
-    # small): compensating it (inst.lever_a here) moved kaplan_clean to 99.2 % inside 2 sigma,
-    # outside its asserted band, and is left for a retuning of the filter (RESULTS.md)
-    uncompensated = inst.lever_a.copy() if __import__('os').environ.get('SF_LEVER') else np.zeros(3)  # EXPERIMENT
     e0, flow_velocity = _initial_attitude(recording, field, release, t_field[s0], valid_acc, s0, alignment, earth,
-                                          inst.gravity, use_mag, uncompensated)
+                                          inst.gravity, use_mag, inst.lever_a)
     if initial_quaternion is not None:
         e0 = np.asarray(initial_quaternion, dtype=float) / np.linalg.norm(initial_quaternion)
     else:
@@ -417,7 +413,7 @@ def reconstruct(recording, field, release, *, body=None, fluid=None, settings: F
             v_end = rotation_matrix(np.ascontiguousarray(states[-1, 3:7])).T @ states[-1, 7:10]
             mean_acceleration = (v_end - flow_velocity) / (window[1] - window[0])
             e0, _ = _initial_attitude(recording, field, release, t_field[s0], valid_acc, s0, alignment, earth,
-                                      inst.gravity, use_mag, uncompensated, mean_acceleration)
+                                      inst.gravity, use_mag, inst.lever_a, mean_acceleration)
     nom0 = np.zeros(nav.NOM)
     nom0[nav.N_P:nav.N_P + 3] = release
     nom0[nav.N_E:nav.N_E + 4] = e0
