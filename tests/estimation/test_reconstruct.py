@@ -165,3 +165,36 @@ def test_cli_reports_bad_release_as_input_error(tmp_path, exact_deployment, caps
                  "--out", str(tmp_path / "o")])
     assert code == 2
     assert "release point" in capsys.readouterr().err
+
+
+def test_smoother_is_compared_with_a_stopped_baseline_over_the_span_it_covers():
+    """metrics.json: the model-only run stops at the domain's edge; the ratio uses the same epochs."""
+    from types import SimpleNamespace
+
+    from sensorfish.estimation.metrics import Truth
+    from sensorfish.estimation.output import evaluate
+    from sensorfish.estimation.reconstruction import Diagnostics, Track
+
+    t = np.linspace(0.0, 1.0, 11)
+    still = np.tile([0.0, 0.0, 0.0, 1.0], (11, 1))
+    zeros = np.zeros((11, 3))
+    truth = Truth(t, zeros.copy(), still, zeros, zeros)
+
+    def track(error_x):
+        position = zeros.copy()
+        position[:, 0] = error_x
+        return Track(t, position, still, zeros, zeros, covariance9=np.tile(np.eye(9), (11, 1, 1)))
+
+    smoothed_error = np.where(t <= 0.5, 0.1, 1.0)  # good while the model runs, poor after
+    model_error = np.where(t <= 0.5, 0.2, np.nan)  # stops half-way
+    reconstruction = SimpleNamespace(
+        smoothed=track(smoothed_error), filtered=track(smoothed_error), strapdown=track(np.full(11, 5.0)),
+        model_only=track(model_error), model_only_status="outside_domain",
+        diagnostics=Diagnostics(11, 11, {}, {}, {}, 1.0))
+    metrics = evaluate(reconstruction, truth)
+    assert metrics["better_baseline"] == "model_only"
+    assert metrics["model_only"]["position_rmse_m"] == pytest.approx(0.2)
+    assert metrics["smoothed_position_rmse_on_baseline_span_m"] == pytest.approx(0.1)
+    assert metrics["smoothed_over_better_baseline"] == pytest.approx(0.5)
+    # over the whole passage the smoother is worse than the stopped baseline
+    assert metrics["smoothed"]["position_rmse_m"] > 0.2

@@ -58,10 +58,20 @@ def evaluate(reconstruction, truth) -> dict:
             entry.update(consistency(track.time_s, track.position, track.quaternion, track.velocity_body,
                                      track.covariance9, truth))
         out[name] = entry
-    better = min(out["strapdown"]["position_rmse_m"], out["model_only"]["position_rmse_m"],
-                 key=lambda v: v if math.isfinite(v) else math.inf)
-    out["smoothed_over_better_baseline"] = (out["smoothed"]["position_rmse_m"] / better
-                                            if better and math.isfinite(better) else None)
+    better_name = min(("strapdown", "model_only"), key=lambda name: (
+        out[name]["position_rmse_m"] if math.isfinite(out[name]["position_rmse_m"]) else math.inf))
+    better = out[better_name]["position_rmse_m"]
+    # a baseline that stops (the model-only run leaving the domain) is scored over the span it
+    # covers; the smoother is compared with it over the same epochs, not over the whole passage
+    covered = np.all(np.isfinite(getattr(reconstruction, better_name).position), axis=1)
+    smoothed = reconstruction.smoothed
+    same = np.isin(smoothed.time_s, getattr(reconstruction, better_name).time_s[covered])
+    on_span = accuracy(smoothed.time_s[same], smoothed.position[same], smoothed.quaternion[same],
+                       smoothed.velocity_inertial()[same], truth)["position_rmse_m"]
+    out["better_baseline"] = better_name
+    out["smoothed_position_rmse_on_baseline_span_m"] = on_span
+    out["smoothed_over_better_baseline"] = (on_span / better if better and math.isfinite(better)
+                                            and math.isfinite(on_span) else None)
     out["model_only_status"] = reconstruction.model_only_status
     out["diagnostics"] = reconstruction.diagnostics.as_dict()
     return out
