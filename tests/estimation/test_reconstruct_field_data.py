@@ -65,16 +65,17 @@ def test_cfd_error_passage_is_consistent(cfd_error_passage):
     assert 0.90 <= _metrics(rec.smoothed, truth)["within_2sigma_all"] <= 0.98
 
 
-@pytest.mark.xfail(strict=True, reason="issue 6: 99.0 % inside 2 sigma on the file without a CFD error, for any "
-                   "flow_error_sd from 0.005 to 0.07 m/s; the velocity sigma is 3-5x its error (benchmarks/RESULTS.md, "
+@pytest.mark.xfail(strict=True, reason="issue 6: 99.3 % inside 2 sigma on the file without a CFD error (99 % for any "
+                   "flow_error_sd from 0.005 to 0.07 m/s); the velocity sigma is 3-5x its error (benchmarks/RESULTS.md, "
                    "Round 7)")
 def test_clean_passage_is_not_under_confident(clean_passage):
     rec, truth = clean_passage
     assert _metrics(rec.smoothed, truth)["within_2sigma_all"] <= 0.98
 
 
-@pytest.mark.xfail(strict=True, reason="issue 6: measured 0.168 m against a model-only baseline of 0.149 m "
-                   "(benchmarks/RESULTS.md, section Reconstruction); the smoother is not a third of it on this file")
+@pytest.mark.xfail(strict=True, reason="issue 6: measured 0.17 m against a model-only baseline of 0.15 m "
+                   "(benchmarks/RESULTS.md, section Reconstruction, round 7: the same on the baseline's span); "
+                   "the smoother is not a third of it on this file")
 def test_cfd_error_passage_beats_the_better_baseline_threefold(cfd_error_passage):
     rec, truth = cfd_error_passage
     s = _metrics(rec.smoothed, truth)

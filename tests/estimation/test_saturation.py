@@ -1,11 +1,14 @@
 """Body rates where the gyro clips, read from the spinning magnetometer (estimation.saturation)."""
 
+import pytest
+from pathlib import Path
 import numpy as np
 from scipy import signal
 
 from sensorfish.estimation.attitude import rotate_body
 from sensorfish.estimation.saturation import clipped_axes, fill_clipped_rates, lowpass_response
 from sensorfish.physics.rotation import rotation_matrix
+from sensorfish.sensors.recording import FLAG_GYRO_SATURATED
 
 FS, OVERSAMPLE, ORDER = 2048.0, 4, 4
 FULL_SCALE = np.radians(2000.0)
@@ -99,3 +102,49 @@ def test_a_short_clip_of_a_second_axis_inside_the_spin_is_not_filled():
     assert filled[inside, 0].all()
     assert not filled[:, 1].any()
     assert (clipped & ~filled)[inside, 1].all()
+
+
+def test_a_still_hold_before_release_gives_the_gyro_bias():
+    """The gyro of a probe held still reads its bias; the mean of 0.5 s is good to N / sqrt(2 T)."""
+    from sensorfish.estimation.reconstruction import FilterSettings, _still_gyro_bias
+
+    rate = 2048.0
+    time_s = np.arange(int(1.5 * rate)) / rate
+    density = 5.2e-4  # rad/s/sqrt(Hz), the profile's 0.03 deg/s/sqrt(Hz)
+    bias = np.array([0.0138, -0.0014, 0.0143])
+    rng = np.random.default_rng(4)
+    gyro = bias + rng.normal(0.0, density * np.sqrt(rate / 2.0), (time_s.size, 3))
+    flags = np.zeros(time_s.size, dtype=np.int64)
+    s0 = int(1.0 * rate)
+    gyro[s0:] += np.array([3.0, -1.0, 8.0])  # the passage
+    settings = FilterSettings()
+    still = _still_gyro_bias(time_s, gyro, flags, s0, settings, density)
+    assert still is not None
+    span = still["t_end"] - still["t_start"]
+    assert still["sigma_rad_s"] == pytest.approx(density / np.sqrt(2.0 * span))
+    assert np.all(np.abs(np.array(still["bias_rad_s"]) - bias) < 4.0 * still["sigma_rad_s"])
+    assert still["t_end"] < time_s[s0] - 0.019  # the release transient is left out
+    # a hold that turns is not still; nor is one with a clipped sample, nor a disabled search
+    turning = gyro.copy()
+    turning[s0 - 300:s0, 2] += 0.2
+    assert _still_gyro_bias(time_s, turning, flags, s0, settings, density) is None
+    clipped = flags.copy()
+    clipped[s0 - 400] = FLAG_GYRO_SATURATED
+    assert _still_gyro_bias(time_s, gyro, clipped, s0, settings, density) is None
+    from dataclasses import replace
+    assert _still_gyro_bias(time_s, gyro, flags, s0, replace(settings, still_period_s=0.0), density) is None
+
+
+def test_the_spinning_hold_of_the_shear_deployment_is_not_taken_for_still():
+    from sensorfish.estimation.reconstruction import FilterSettings, _still_gyro_bias
+    from sensorfish.sensors.recording import read_recording
+
+    repo = Path(__file__).resolve().parents[2]
+    found = {}
+    for name in ("kaplan_clean", "strong_shear"):
+        rec = read_recording(repo / "field_data" / name / "recording.h5")
+        s0 = int(np.searchsorted(rec.time_s, 1.0 - 1e-9))
+        found[name] = _still_gyro_bias(rec.time_s, rec.gyro, np.asarray(rec.flags).astype(np.int64), s0,
+                                       FilterSettings(), 5.2e-4)
+    assert found["kaplan_clean"] is not None and found["kaplan_clean"]["samples"] > 900
+    assert found["strong_shear"] is None  # its truth turns at 605 deg/s in the hold

@@ -90,6 +90,11 @@ class FilterSettings:
     accel_bias_sd: float = 1.0  # m/s^2
     accel_bias_walk: float = 0.3  # m/s^2/sqrt(s); also takes the slowly varying gain error x |f|
     gyro_bias_sd: float = 0.025  # rad/s
+    # a still period before release (the probe held in the injection pipe) gives the gyro bias:
+    # the samples [release - still_period_s, release - 0.02 s) are used when every axis stays
+    # within still_max_rate of zero over 8 ms (0 s: not used)
+    still_period_s: float = 0.5
+    still_max_rate: float = 0.05  # rad/s
     gyro_bias_walk: float = 1e-4  # rad/s/sqrt(s)
     gyro_scale_sd: float = 0.02
     pressure_bias_sd: float = 1500.0  # Pa
@@ -131,7 +136,7 @@ class FilterSettings:
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
                 raise InputError(f"filter setting {name} must be a positive number, got {value!r}")
         for name in ("accel_floor_sd", "accel_gain_error_sd", "clipped_accel_sd", "solid_constraint_sd",
-                     "realignment_min_turn_deg", "realignment_min_force"):
+                     "realignment_min_turn_deg", "realignment_min_force", "still_period_s", "still_max_rate"):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
                 raise InputError(f"filter setting {name} must be a non-negative number, got {value!r}")
@@ -174,6 +179,7 @@ class Diagnostics:
     impact_intervals: list = dc_field(default_factory=list)
     timings_s: dict = dc_field(default_factory=dict)
     realignments: list = dc_field(default_factory=list)
+    still_gyro_bias: dict | None = None  # the gyro bias from a still period before release, if one was found
 
     @property
     def diverged(self) -> bool:
@@ -185,7 +191,7 @@ class Diagnostics:
             "rejected": self.rejected, "nis_mean_over_dof": self.nis_mean,
             "model_available_fraction": self.model_available_fraction, "diverged": self.diverged,
             "divergence": self.divergence, "impact_intervals": self.impact_intervals, "timings_s": self.timings_s,
-            "realignments": self.realignments,
+            "realignments": self.realignments, "still_gyro_bias": self.still_gyro_bias,
         }
 
 
@@ -284,8 +290,41 @@ def _interval_mask(time_s, intervals, padding):
     return mask
 
 
+def _still_gyro_bias(time_s, gyro, flags, s0, settings: FilterSettings, gyro_noise_density: float):
+    """The gyro bias from a still period just before release, or None if there is none.
+
+    A probe held in the release pipe does not turn: its gyro reads its bias (``y = (1 + s) w + b``
+    at ``w = 0``), known from ``T`` seconds of samples to ``N / sqrt(2 T)`` (white noise of
+    one-sided density ``N``), against the prior ``gyro_bias_sd`` of ~1 deg/s that the passage
+    itself resolves only partly. The samples ``[release - still_period_s, release - 0.02 s)`` are
+    used when all are valid and every axis's 8 ms means stay within ``still_max_rate`` of zero
+    (a spinning or tumbling hold is not still). The 20 ms before release are left out for the release's own
+    transient.
+    """
+    if settings.still_period_s <= 0 or s0 < 2:
+        return None
+    t_release = time_s[s0]
+    lo = int(np.searchsorted(time_s, t_release - settings.still_period_s))
+    hi = int(np.searchsorted(time_s, t_release - 0.02))
+    if hi - lo < 16:
+        return None
+    bad = FLAG_NAN | FLAG_DUPLICATE_TIME | FLAG_NON_MONOTONIC | FLAG_GYRO_SATURATED
+    window = gyro[lo:hi]
+    if np.any(flags[lo:hi] & bad) or not np.all(np.isfinite(window)):
+        return None
+    # means over 16 samples (8 ms) against the threshold: the noise of single samples would
+    # reject a still hold now and then, a turn of a few milliseconds still shows
+    sums = np.cumsum(np.vstack([np.zeros((1, 3)), window]), axis=0)
+    if np.max(np.abs(sums[16:] - sums[:-16])) / 16.0 > settings.still_max_rate:
+        return None
+    span = float(time_s[hi - 1] - time_s[lo])
+    sigma = gyro_noise_density / math.sqrt(2.0 * span)
+    return {"bias_rad_s": [float(v) for v in window.mean(axis=0)], "sigma_rad_s": sigma, "t_start": float(time_s[lo]),
+            "t_end": float(time_s[hi - 1]), "samples": int(hi - lo)}
+
+
 def _initial_attitude(recording, field, release, t_field, valid_acc, s0, n, earth_field, gravity, use_mag, lever,
-                      mean_acceleration=None):
+                      gyro_bias, mean_acceleration=None):
     """In-motion alignment over the first ``n`` samples after release (TRIAD; Black 1964).
 
     The gyro carries every sample's specific force and magnetic field back to the body axes
@@ -295,7 +334,8 @@ def _initial_attitude(recording, field, release, t_field, valid_acc, s0, n, eart
     not depend on the unknown acceleration); the specific force is paired with the model's
     ``DV/Dt - g`` at the release point, or with ``mean_acceleration - g`` when the model's
     mean inertial acceleration over the window is given (the second pass of :func:`reconstruct`).
-    ``lever`` is the accelerometer's position in body axes (:func:`_carried_means`).
+    ``lever`` is the accelerometer's position in body axes (:func:`_carried_means`); the gyro's
+    samples are corrected by ``gyro_bias`` (rad/s).
     """
     flow = np.empty(FLOW_SIZE)
     status = sample_flow(field, np.asarray(release, float), float(t_field), flow)
@@ -311,6 +351,7 @@ def _initial_attitude(recording, field, release, t_field, valid_acc, s0, n, eart
     # the means in the release body axes: the gyro carries each sample there from the identity
     at_release = np.zeros(nav.NOM)
     at_release[nav.N_E + 3] = 1.0
+    at_release[nav.N_BG:nav.N_BG + 3] = gyro_bias
     mag_valid = (np.all(np.isfinite(recording.magnetometer), axis=1) if use_mag
                  else np.zeros(recording.time_s.shape[0], dtype=bool))
     f_body, m_body, count_f, count_m = _carried_means(
@@ -398,9 +439,11 @@ def reconstruct(recording, field, release, *, body=None, fluid=None, settings: F
     t_field = time_s + field_time_offset
 
     # initial state
+    still = _still_gyro_bias(time_s, gyro, flags, s0, settings, inst.gyro_n)
+    gyro_bias0 = np.zeros(3) if still is None else np.array(still["bias_rad_s"])
     alignment = max(1, int(round(settings.alignment_s * recording.sample_rate_hz)))
     e0, flow_velocity = _initial_attitude(recording, field, release, t_field[s0], valid_acc, s0, alignment, earth,
-                                          inst.gravity, use_mag, inst.lever_a)
+                                          inst.gravity, use_mag, inst.lever_a, gyro_bias0)
     if initial_quaternion is not None:
         e0 = np.asarray(initial_quaternion, dtype=float) / np.linalg.norm(initial_quaternion)
     else:
@@ -413,11 +456,12 @@ def reconstruct(recording, field, release, *, body=None, fluid=None, settings: F
             v_end = rotation_matrix(np.ascontiguousarray(states[-1, 3:7])).T @ states[-1, 7:10]
             mean_acceleration = (v_end - flow_velocity) / (window[1] - window[0])
             e0, _ = _initial_attitude(recording, field, release, t_field[s0], valid_acc, s0, alignment, earth,
-                                      inst.gravity, use_mag, inst.lever_a, mean_acceleration)
+                                      inst.gravity, use_mag, inst.lever_a, gyro_bias0, mean_acceleration)
     nom0 = np.zeros(nav.NOM)
     nom0[nav.N_P:nav.N_P + 3] = release
     nom0[nav.N_E:nav.N_E + 4] = e0
     nom0[nav.N_V:nav.N_V + 3] = rotation_matrix(e0) @ flow_velocity
+    nom0[nav.N_BG:nav.N_BG + 3] = gyro_bias0
     sd = np.zeros(nav.NX)
     sd[nav.X_P:nav.X_P + 3] = release_sigma_m
     sd[nav.X_V:nav.X_V + 3] = settings.initial_velocity_sd
@@ -426,7 +470,7 @@ def reconstruct(recording, field, release, *, body=None, fluid=None, settings: F
         sd[nav.X_TH + 2] = 1.0
     sd[nav.X_D:nav.X_D + 3] = settings.model_error_accel_sd
     sd[nav.X_BA:nav.X_BA + 3] = settings.accel_bias_sd
-    sd[nav.X_BG:nav.X_BG + 3] = settings.gyro_bias_sd
+    sd[nav.X_BG:nav.X_BG + 3] = settings.gyro_bias_sd if still is None else still["sigma_rad_s"]
     sd[nav.X_SG:nav.X_SG + 3] = settings.gyro_scale_sd
     sd[nav.X_BP] = settings.pressure_bias_sd
     sd[nav.X_BM:nav.X_BM + 3] = settings.magnetometer_bias_sd if use_mag else 1e-9
@@ -507,7 +551,7 @@ def reconstruct(recording, field, release, *, body=None, fluid=None, settings: F
     diagnostics = _diagnostics(settings, times, out, completed, E, impact_intervals, realignments, {
         "prepare": prepared - started, "filter": filtered_at - prepared, "smoother": smoothed_at - filtered_at,
         "baselines": done - smoothed_at,
-    })
+    }, still)
     return Reconstruction(smoothed=smoothed, filtered=filtered, strapdown=sd_track, model_only=mo_track,
                           model_only_status=mo_status, diagnostics=diagnostics, settings=settings)
 
@@ -811,7 +855,8 @@ def _turned(nom, P, D, sd):
     return turned, P
 
 
-def _diagnostics(settings, times, out, completed, n_epochs, impact_intervals, realignments, timings) -> Diagnostics:
+def _diagnostics(settings, times, out, completed, n_epochs, impact_intervals, realignments, timings,
+                 still_gyro_bias=None) -> Diagnostics:
     accepted = out["accepted"][:completed + 1]
     nis = out["nis"][:completed + 1]
     summary_acc, summary_rej, summary_nis = {}, {}, {}
@@ -852,4 +897,4 @@ def _diagnostics(settings, times, out, completed, n_epochs, impact_intervals, re
         epochs=int(n_epochs), epochs_completed=int(completed), accepted=summary_acc, rejected=summary_rej,
         nis_mean=summary_nis, model_available_fraction=float(np.mean(out["model_ok"][1:completed + 1])),
         divergence=divergence, impact_intervals=[list(i) for i in impact_intervals], timings_s=timings,
-        realignments=realignments)
+        realignments=realignments, still_gyro_bias=still_gyro_bias)
