@@ -1228,11 +1228,11 @@ diagnosis):
   0.2 m/s CFD error (0.049 m, a third of the model-only 0.163 m; 0.82 deg; 97 % inside 2 sigma;
   asserted) and on a 0.3 m/s one (0.044 m against 0.325 m); on `kaplan_cfd_error` position,
   attitude and coverage are met given its CFD-error level but not "1/3 of the better baseline"
-  (0.168 m against 0.150 m; 0.157 m on the baseline's own span: the IMU sees the flow error only
+  (0.17 m against 0.15 m; 0.157 m against 0.150 m on the baseline's own span: the IMU sees the flow error only
   through its change along the path); `kaplan_clean` meets position and attitude but is
   under-confident (99.0 % inside 2 sigma, round 7). Through saturating blade strikes the attitude
   now comes back after the strike (re-alignment about the Earth's field and a solid constraint:
-  11-28 deg, was 22-134 deg; 61-81 % inside 2 sigma), the position does not (0.5-3.4 m): the
+  11-34 deg, was 22-134 deg; 61-81 % inside 2 sigma), the position does not (0.5-3.4 m): the
   velocity change lost in the clipped accelerometer samples leaves a horizontal offset that
   nothing after the strike observes without a recovery fix.
 * **Event detection on the synthetic deployments** (`RESULTS.md`, `score_field_data.py`): the
