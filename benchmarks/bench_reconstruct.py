@@ -3,6 +3,7 @@
     python benchmarks/bench_reconstruct.py --json            # 5-minute channel drift + Kaplan passages
     python benchmarks/bench_reconstruct.py --minutes 1 --json
     python benchmarks/bench_reconstruct.py --field-data-only --json   # the field_data deployments only
+    python benchmarks/bench_reconstruct.py --ensemble 12 --json       # 12 passages with fresh CFD errors
 
 Speed: a Sensor Fish drifting for ``--minutes`` in a gridded parabolic channel (float32 grid,
 hydrostatic pressure) is simulated, recorded with the full instrument model, then
@@ -91,6 +92,47 @@ def passages(amplitudes):
     return out
 
 
+def ensemble(count, amplitude=0.2, wavelength=8.0, settings=None):
+    """``count`` Kaplan passages with the CFD error drawn afresh (perturbation seed i) and the
+    release turned about the axis, each reconstructed with and without a recovery fix: the
+    spread of the issue-6 figures over passages that one bench passage is a single draw of."""
+    g = load_field(REPO / "cfd_fields" / "kaplan.h5")
+    model = g.to_flow_field()
+    rows = []
+    for i in range(count):
+        angle = 2.0 + 2.0 * np.pi * i / count
+        release = (2.5 * np.cos(angle), 2.5 * np.sin(angle), -6.8)
+        truth = perturbed_field(g, amplitude, wavelength, 100 + i).to_flow_field()
+        dep = synthetic_deployment(truth, model, release, 3.0, seed=200 + i, field_pressure=True)
+        for with_recovery in (False, True):
+            rec = reconstruct(dep.recording, model, dep.release, recovery=dep.recovery if with_recovery else None,
+                              settings=settings)
+            s, m = rec.smoothed, rec.model_only
+            a = accuracy(s.time_s, s.position, s.quaternion, s.velocity_inertial(), dep.truth)
+            a.update(consistency(s.time_s, s.position, s.quaternion, s.velocity_body, s.covariance9, dep.truth))
+            base = accuracy(m.time_s, m.position, m.quaternion, m.velocity_inertial(), dep.truth)
+            rows.append({"passage": i, "recovery_fix": with_recovery, "truth_status": dep.status,
+                         "position_rmse_m": a["position_rmse_m"], "attitude_rmse_deg": a["attitude_rmse_deg"],
+                         "within_2sigma_all": a["within_2sigma_all"], "nees_mean": a["nees_mean"],
+                         "model_only_rmse_m": base["position_rmse_m"], "model_only_coverage": base["coverage"],
+                         "diverged": rec.diagnostics.diverged})
+    summary = {}
+    for with_recovery in (False, True):
+        group = [r for r in rows if r["recovery_fix"] == with_recovery]
+        meets = [r["position_rmse_m"] < min(0.25, r["model_only_rmse_m"] / 3.0) and r["attitude_rmse_deg"] < 3.0
+                 and 0.90 <= r["within_2sigma_all"] <= 0.98 for r in group]
+        summary["with_recovery" if with_recovery else "without_recovery"] = {
+            "passages": len(group), "all_targets_met": int(sum(meets)),
+            **{f"{key}_median": float(np.median([r[key] for r in group])) for key in (
+                "position_rmse_m", "model_only_rmse_m", "attitude_rmse_deg", "within_2sigma_all", "nees_mean")},
+            "within_2sigma_all_range": [float(min(r["within_2sigma_all"] for r in group)),
+                                        float(max(r["within_2sigma_all"] for r in group))],
+            "position_over_model_only_median": float(np.median([r["position_rmse_m"] / r["model_only_rmse_m"]
+                                                                for r in group])),
+        }
+    return {"cfd_error_rms_m_s": amplitude, "cfd_error_scale_m": wavelength, "summary": summary, "passages": rows}
+
+
 FIELD_DATA = {
     "kaplan_clean": "cfd_fields/kaplan.h5", "kaplan_cfd_error": "cfd_fields/kaplan.h5", "kaplan_strike": "cfd_fields/kaplan.h5",
     "kaplan_scrape": "cfd_fields/kaplan.h5", "kaplan_wall_scrape": "cfd_fields/kaplan.h5",
@@ -130,7 +172,12 @@ def main():
     parser.add_argument("--json", action="store_true")
     parser.add_argument("--skip-passages", action="store_true")
     parser.add_argument("--field-data-only", action="store_true")
+    parser.add_argument("--ensemble", type=int, default=0, metavar="N",
+                        help="only N Kaplan passages with fresh CFD errors and releases (spread of the figures)")
     args = parser.parse_args()
+    if args.ensemble:
+        print(json.dumps({"ensemble": ensemble(args.ensemble)}, indent=None if args.json else 2))
+        return
     if args.field_data_only:
         print(json.dumps({"field_data": field_deployments()}, indent=None if args.json else 2))
         return

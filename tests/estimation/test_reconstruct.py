@@ -66,7 +66,9 @@ def test_noisy_passage_beats_strapdown_and_reports_its_state(deployment):
 
 def test_issue_targets_on_a_turbine_passage(deployment):
     """Issue 6 targets with a CFD error (0.2 m/s at 8 m): measured 0.049 m vs 1/3 of the model-only
-    0.163 m, 0.8 deg, 97 % inside 2 sigma (benchmarks/RESULTS.md, section Reconstruction)."""
+    0.163 m, 0.8 deg, 97 % inside 2 sigma (benchmarks/RESULTS.md, section Reconstruction). One
+    passage: over twelve with fresh CFD errors (`bench_reconstruct.py --ensemble 12`) none meets
+    all targets and the median smoother is about the model-only baseline (RESULTS.md, round 7)."""
     dep = deployment
     rec = reconstruct(dep.recording, dep.model_field, dep.release, recovery=dep.recovery)
     s = rec.smoothed
