@@ -298,24 +298,27 @@ def _still_gyro_bias(time_s, gyro, flags, s0, settings: FilterSettings, gyro_noi
     one-sided density ``N``), against the prior ``gyro_bias_sd`` of ~1 deg/s that the passage
     itself resolves only partly. The samples ``[release - still_period_s, release - 0.02 s)`` are
     used when all are valid and every axis's 8 ms means stay within ``still_max_rate`` of zero
-    (a spinning or tumbling hold is not still). The 20 ms before release are left out for the release's own
-    transient.
+    (a spinning or tumbling hold is not still). The 20 ms before release are left out for the
+    release's own transient.
     """
     if settings.still_period_s <= 0 or s0 < 2:
         return None
     t_release = time_s[s0]
     lo = int(np.searchsorted(time_s, t_release - settings.still_period_s))
     hi = int(np.searchsorted(time_s, t_release - 0.02))
-    if hi - lo < 16:
+    # means over 8 ms against the threshold: the noise of single samples would reject a still
+    # hold now and then, a turn of a few milliseconds still shows
+    if hi <= lo:
+        return None
+    n_mean = max(1, int(round(0.008 * (s0 - lo) / (t_release - time_s[lo]))))
+    if hi - lo < 2 * n_mean:
         return None
     bad = FLAG_NAN | FLAG_DUPLICATE_TIME | FLAG_NON_MONOTONIC | FLAG_GYRO_SATURATED
     window = gyro[lo:hi]
     if np.any(flags[lo:hi] & bad) or not np.all(np.isfinite(window)):
         return None
-    # means over 16 samples (8 ms) against the threshold: the noise of single samples would
-    # reject a still hold now and then, a turn of a few milliseconds still shows
     sums = np.cumsum(np.vstack([np.zeros((1, 3)), window]), axis=0)
-    if np.max(np.abs(sums[16:] - sums[:-16])) / 16.0 > settings.still_max_rate:
+    if np.max(np.abs(sums[n_mean:] - sums[:-n_mean])) / n_mean > settings.still_max_rate:
         return None
     span = float(time_s[hi - 1] - time_s[lo])
     sigma = gyro_noise_density / math.sqrt(2.0 * span)
