@@ -59,7 +59,7 @@ class FilterSettings:
     model_error_accel_sd: float = 4.0  # m/s^2, steady-state 1-sigma of d
     model_error_time_s: float = 0.03  # s, correlation time of d
     # CFD velocity error: dV (inertial) added to the field's flow, Gauss-Markov
-    flow_error_sd: float = 0.1  # m/s, steady-state 1-sigma per axis
+    flow_error_sd: float = 0.2  # m/s, steady-state 1-sigma per axis
     flow_error_time_s: float = 0.06  # s, correlation time along the path (scale / speed past the probe)
     impact_accel_sd: float = 60.0  # m/s^2, 1-sigma of d reached within ~tau during an impact
     impact_gyro_inflation: float = 100.0  # multiplies the gyro angle-random-walk density in impacts
