@@ -1224,12 +1224,12 @@ diagnosis):
   roll-friction laws gave 1.1-1.17x. The speed-up per step
   against the reference engine is 540-1740x (target 300x met), passive tracers 2.5-4.6e6
   steps/s (target 2.5e6 met).
-* **Reconstruction accuracy** (`RESULTS.md`, "Reconstruction"): met on a Kaplan passage with a
-  0.2 m/s CFD error (0.049 m, a third of the model-only 0.163 m; 0.82 deg; 97 % inside 2 sigma;
-  asserted) and on a 0.3 m/s one (0.044 m against 0.325 m), but these are single draws: over
-  twelve passages with fresh CFD errors none meets every target, the median smoother is about
-  the model-only baseline at 0.2 m/s and 8 m and 0.55-0.6 of it at 0.3-0.5 m/s and 4 m
-  (`bench_reconstruct.py --ensemble 12`, round 7); on `kaplan_cfd_error` position,
+* **Reconstruction accuracy** (`RESULTS.md`, "Reconstruction"): position < 0.25 m and attitude
+  < 3 deg are met on passages without strikes; "one third of the better baseline" is not: over
+  twelve Kaplan passages with fresh CFD errors the median smoother is 0.9 of the model-only
+  baseline at 0.2 m/s and 8 m and 0.4-0.6 of it at 0.3-0.5 m/s and 4 m, 0-3 of 12 meeting every
+  target (`bench_reconstruct.py --ensemble 12`, round 7; the asserted bench passage is 0.060 m
+  against 0.163 m); on `kaplan_cfd_error` position,
   attitude and coverage are met given its CFD-error level but not "1/3 of the better baseline"
   (0.17 m against 0.15 m; 0.157 m against 0.150 m on the baseline's own span: the IMU sees the flow error only
   through its change along the path); `kaplan_clean` meets position and attitude but is
