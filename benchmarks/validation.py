@@ -1235,7 +1235,7 @@ diagnosis):
   through its change along the path); `kaplan_clean` meets position and attitude but is
   under-confident (99.0 % inside 2 sigma, round 7). Through saturating blade strikes the attitude
   now comes back after the strike (re-alignment about the Earth's field and a solid constraint:
-  11-34 deg, was 22-134 deg; 61-81 % inside 2 sigma), the position does not (0.5-3.4 m): the
+  11-35 deg, was 22-134 deg; 67-84 % inside 2 sigma), the position does not (0.5-3.1 m): the
   velocity change lost in the clipped accelerometer samples leaves a horizontal offset that
   nothing after the strike observes without a recovery fix.
 * **Event detection on the synthetic deployments** (`RESULTS.md`, `score_field_data.py`): the
