@@ -28,6 +28,7 @@ os.environ.setdefault("NUMBA_NUM_THREADS", "1")
 import numpy as np  # noqa: E402
 
 from sensorfish.estimation import accuracy, consistency, reconstruct  # noqa: E402
+from sensorfish.estimation.output import evaluate  # noqa: E402
 from sensorfish.estimation.synthetic import gridded_analytic, perturbed_field, synthetic_deployment  # noqa: E402
 from sensorfish.fields.native import load_field  # noqa: E402
 
@@ -107,10 +108,8 @@ def ensemble(count, amplitude=0.2, wavelength=8.0, settings=None):
         for with_recovery in (False, True):
             rec = reconstruct(dep.recording, model, dep.release, recovery=dep.recovery if with_recovery else None,
                               settings=settings)
-            s, m = rec.smoothed, rec.model_only
-            a = accuracy(s.time_s, s.position, s.quaternion, s.velocity_inertial(), dep.truth)
-            a.update(consistency(s.time_s, s.position, s.quaternion, s.velocity_body, s.covariance9, dep.truth))
-            base = accuracy(m.time_s, m.position, m.quaternion, m.velocity_inertial(), dep.truth)
+            metrics = evaluate(rec, dep.truth)  # what `sensorfish reconstruct --truth` writes
+            a, base = metrics["smoothed"], metrics["model_only"]
             rows.append({"passage": i, "recovery_fix": with_recovery, "truth_status": dep.status,
                          "position_rmse_m": a["position_rmse_m"], "attitude_rmse_deg": a["attitude_rmse_deg"],
                          "within_2sigma_all": a["within_2sigma_all"], "nees_mean": a["nees_mean"],
@@ -143,7 +142,6 @@ FIELD_DATA = {
 
 def field_deployments():
     from sensorfish.estimation import read_truth_csv
-    from sensorfish.estimation.output import evaluate
     from sensorfish.events.detect import detect_events
     from sensorfish.sensors.recording import read_recording
 

@@ -118,7 +118,7 @@ def test_a_still_hold_before_release_gives_the_gyro_bias():
     s0 = int(1.0 * rate)
     gyro[s0:] += np.array([3.0, -1.0, 8.0])  # the passage
     settings = FilterSettings()
-    still = _still_gyro_bias(time_s, gyro, flags, s0, settings, density)
+    still = _still_gyro_bias(time_s, gyro, flags, s0, settings, density, rate)
     assert still is not None
     span = still["t_end"] - still["t_start"]
     assert still["sigma_rad_s"] == pytest.approx(density / np.sqrt(2.0 * span))
@@ -127,12 +127,12 @@ def test_a_still_hold_before_release_gives_the_gyro_bias():
     # a hold that turns is not still; nor is one with a clipped sample, nor a disabled search
     turning = gyro.copy()
     turning[s0 - 300:s0, 2] += 0.2
-    assert _still_gyro_bias(time_s, turning, flags, s0, settings, density) is None
+    assert _still_gyro_bias(time_s, turning, flags, s0, settings, density, rate) is None
     clipped = flags.copy()
     clipped[s0 - 400] = FLAG_GYRO_SATURATED
-    assert _still_gyro_bias(time_s, gyro, clipped, s0, settings, density) is None
+    assert _still_gyro_bias(time_s, gyro, clipped, s0, settings, density, rate) is None
     from dataclasses import replace
-    assert _still_gyro_bias(time_s, gyro, flags, s0, replace(settings, still_period_s=0.0), density) is None
+    assert _still_gyro_bias(time_s, gyro, flags, s0, replace(settings, still_period_s=0.0), density, rate) is None
 
 
 def test_the_spinning_hold_of_the_shear_deployment_is_not_taken_for_still():
@@ -145,6 +145,6 @@ def test_the_spinning_hold_of_the_shear_deployment_is_not_taken_for_still():
         rec = read_recording(repo / "field_data" / name / "recording.h5")
         s0 = int(np.searchsorted(rec.time_s, 1.0 - 1e-9))
         found[name] = _still_gyro_bias(rec.time_s, rec.gyro, np.asarray(rec.flags).astype(np.int64), s0,
-                                       FilterSettings(), 5.2e-4)
+                                       FilterSettings(), 5.2e-4, rec.sample_rate_hz)
     assert found["kaplan_clean"] is not None and found["kaplan_clean"]["samples"] > 900
     assert found["strong_shear"] is None  # its truth turns at 605 deg/s in the hold

@@ -205,9 +205,10 @@ def linearise_model(t, nom, omega, body, field, lever, Jp, Ju, Jh, state13, deri
     h0 = np.empty(3)
     pdot1 = np.empty(3)
     udot1 = np.empty(3)
-    column_p = np.empty(3)
-    column_u = np.empty(3)
-    column_h = np.empty(3)
+    h1 = np.empty(3)
+    back_p = np.empty((3, 1))
+    back_u = np.empty((3, 1))
+    back_h = np.empty((3, 1))
     nom1 = np.empty(NOM)
     omega1 = np.empty(3)
     status0 = model_rates(t, nom, omega, body, field, state13, deriv, flow, pdot0, udot0)
@@ -239,7 +240,8 @@ def linearise_model(t, nom, omega, body, field, lever, Jp, Ju, Jh, state13, deri
                 Ju[i, col] = 0.0
                 Jh[i, col] = 0.0
             continue
-        _difference_column(nom1, omega1, udot1, pdot1, pdot0, a0, h0, Q0, lever, body.gravity, step, col, Jp, Ju, Jh)
+        _difference_column(nom1, omega1, udot1, pdot1, pdot0, a0, h0, Q0, lever, body.gravity, step, col, Jp, Ju, Jh,
+                           h1)
         if col < 3 and step > 0.0:
             # the field's velocity gradient jumps across a cell face (the derivative of a
             # trilinear interpolant): a step across one turns that jump into a derivative of
@@ -247,31 +249,29 @@ def linearise_model(t, nom, omega, body, field, lever, Jp, Ju, Jh, state13, deri
             # smaller kept; both agree to the step's order inside a cell.
             _perturbed(nom, omega, col, -step, nom1, omega1)
             if model_rates(t, nom1, omega1, body, field, state13, deriv, flow, pdot1, udot1) == status0:
-                forward = 0.0
-                for i in range(3):
-                    forward += abs(Ju[i, col]) + abs(Jh[i, col])
-                    column_p[i], column_u[i], column_h[i] = Jp[i, col], Ju[i, col], Jh[i, col]
-                _difference_column(nom1, omega1, udot1, pdot1, pdot0, a0, h0, Q0, lever, body.gravity, -step, col,
-                                   Jp, Ju, Jh)
-                backward = 0.0
-                for i in range(3):
-                    backward += abs(Ju[i, col]) + abs(Jh[i, col])
-                if forward <= backward:
+                _difference_column(nom1, omega1, udot1, pdot1, pdot0, a0, h0, Q0, lever, body.gravity, -step, 0,
+                                   back_p, back_u, back_h, h1)
+                if _column_size(back_u, back_h, 0) < _column_size(Ju, Jh, col):
                     for i in range(3):
-                        Jp[i, col], Ju[i, col], Jh[i, col] = column_p[i], column_u[i], column_h[i]
+                        Jp[i, col], Ju[i, col], Jh[i, col] = back_p[i, 0], back_u[i, 0], back_h[i, 0]
     return status0
 
 
 @njit(cache=True)
-def _difference_column(nom1, omega1, udot1, pdot1, pdot0, a0, h0, Q0, lever, gravity, step, col, Jp, Ju, Jh):
-    """Column ``col`` of the forward-difference Jacobians from the perturbed model rates."""
-    h1 = np.empty(3)
+def _difference_column(nom1, omega1, udot1, pdot1, pdot0, a0, h0, Q0, lever, gravity, step, col, Jp, Ju, Jh, h1):
+    """Column ``col`` of the forward-difference Jacobians from the perturbed model rates (``h1`` scratch)."""
     specific_force(nom1, omega1, udot1, lever, gravity, h1)
     da = Q0 @ (_inertial_acceleration(nom1, omega1, udot1) - a0)
     for i in range(3):
         Jp[i, col] = (pdot1[i] - pdot0[i]) / step
         Ju[i, col] = da[i] / step
         Jh[i, col] = (h1[i] - h0[i]) / step
+
+
+@njit(cache=True)
+def _column_size(Ju, Jh, col):
+    return (abs(Ju[0, col]) + abs(Ju[1, col]) + abs(Ju[2, col])
+            + abs(Jh[0, col]) + abs(Jh[1, col]) + abs(Jh[2, col]))
 
 
 @njit(cache=True)

@@ -21,6 +21,7 @@ from ..errors import InputError
 from ..fields.base import FLOW_DVDT, FLOW_GRADIENT, FLOW_SIZE, KIND_GRID, STATUS_OK
 from ..fields.sampling import sample_flow
 from ..physics.body import Fluid, body_model, sensor_fish
+from ..physics.kinematics import specific_force_into
 from ..physics.rotation import quaternion_from_matrix, rotation_matrix
 from ..sensors.instrument import load_profile
 from ..sensors.recording import (FLAG_ACCEL_SATURATED, FLAG_DUPLICATE_TIME, FLAG_GYRO_SATURATED, FLAG_NAN,
@@ -290,7 +291,12 @@ def _interval_mask(time_s, intervals, padding):
     return mask
 
 
-def _still_gyro_bias(time_s, gyro, flags, s0, settings: FilterSettings, gyro_noise_density: float):
+# samples whose time stamp cannot be trusted
+_BAD_TIME = FLAG_NAN | FLAG_DUPLICATE_TIME | FLAG_NON_MONOTONIC
+
+
+def _still_gyro_bias(time_s, gyro, flags, s0, settings: FilterSettings, gyro_noise_density: float,
+                     sample_rate_hz: float):
     """The gyro bias from a still period just before release, or None if there is none.
 
     A probe held in the release pipe does not turn: its gyro reads its bias (``y = (1 + s) w + b``
@@ -308,14 +314,11 @@ def _still_gyro_bias(time_s, gyro, flags, s0, settings: FilterSettings, gyro_noi
     hi = int(np.searchsorted(time_s, t_release - 0.02))
     # means over 8 ms against the threshold: the noise of single samples would reject a still
     # hold now and then, a turn of a few milliseconds still shows
-    if hi <= lo:
-        return None
-    n_mean = max(1, int(round(0.008 * (s0 - lo) / (t_release - time_s[lo]))))
+    n_mean = max(1, int(round(0.008 * sample_rate_hz)))
     if hi - lo < 2 * n_mean:
         return None
-    bad = FLAG_NAN | FLAG_DUPLICATE_TIME | FLAG_NON_MONOTONIC | FLAG_GYRO_SATURATED
     window = gyro[lo:hi]
-    if np.any(flags[lo:hi] & bad) or not np.all(np.isfinite(window)):
+    if np.any(flags[lo:hi] & (_BAD_TIME | FLAG_GYRO_SATURATED)) or not np.all(np.isfinite(window)):
         return None
     sums = np.cumsum(np.vstack([np.zeros((1, 3)), window]), axis=0)
     if np.max(np.abs(sums[n_mean:] - sums[:-n_mean])) / n_mean > settings.still_max_rate:
@@ -407,15 +410,14 @@ def reconstruct(recording, field, release, *, body=None, fluid=None, settings: F
                          f"{2 * M + 1} samples, has {n_samples - s0}")
     inst = _instrument(recording, settings)
     flags = np.asarray(recording.flags).astype(np.int64)
-    bad_time = FLAG_NAN | FLAG_DUPLICATE_TIME | FLAG_NON_MONOTONIC
-    valid_acc = ((flags & (FLAG_ACCEL_SATURATED | bad_time)) == 0) & np.all(np.isfinite(recording.accel), axis=1)
-    valid_p = ((flags & (FLAG_PRESSURE_SATURATED | bad_time)) == 0) & np.isfinite(recording.pressure)
+    valid_acc = ((flags & (FLAG_ACCEL_SATURATED | _BAD_TIME)) == 0) & np.all(np.isfinite(recording.accel), axis=1)
+    valid_p = ((flags & (FLAG_PRESSURE_SATURATED | _BAD_TIME)) == 0) & np.isfinite(recording.pressure)
     has_mag = recording.magnetometer is not None and np.isfinite(recording.magnetometer).any()
     profile = load_profile()
     earth = np.asarray(settings.earth_field if settings.earth_field is not None else profile.earth_field, float)
     use_mag = bool(settings.use_magnetometer and has_mag and np.linalg.norm(earth) > 0)
     if use_mag:
-        valid_m = ((flags & bad_time) == 0) & np.all(np.isfinite(recording.magnetometer), axis=1)
+        valid_m = ((flags & _BAD_TIME) == 0) & np.all(np.isfinite(recording.magnetometer), axis=1)
         mag = np.ascontiguousarray(np.nan_to_num(recording.magnetometer), dtype=float)
     else:
         valid_m = np.zeros(n_samples, dtype=bool)
@@ -442,7 +444,7 @@ def reconstruct(recording, field, release, *, body=None, fluid=None, settings: F
     t_field = time_s + field_time_offset
 
     # initial state
-    still = _still_gyro_bias(time_s, gyro, flags, s0, settings, inst.gyro_n)
+    still = _still_gyro_bias(time_s, gyro, flags, s0, settings, inst.gyro_n, recording.sample_rate_hz)
     gyro_bias0 = np.zeros(3) if still is None else np.array(still["bias_rad_s"])
     alignment = max(1, int(round(settings.alignment_s * recording.sample_rate_hz)))
     e0, flow_velocity = _initial_attitude(recording, field, release, t_field[s0], valid_acc, s0, alignment, earth,
@@ -785,6 +787,8 @@ def _carried_means(nom, time, accel, mag, gyro, valid_acc, valid_m, s_start, s_e
     accel_bias = nom[nav.N_BA:nav.N_BA + 3]
     mag_bias = nom[nav.N_BM:nav.N_BM + 3]
     rates, attitudes = _gyro_carried(nom, gyro, time, s_start, s_end)
+    zero = np.zeros(3)
+    lever_term = np.empty(3)
     force_sum, field_sum = np.zeros(3), np.zeros(3)
     n_force = n_field = 0
     for i in range(s_start, s_end):
@@ -793,7 +797,9 @@ def _carried_means(nom, time, accel, mag, gyro, valid_acc, valid_m, s_start, s_e
         if valid_acc[i]:
             lo, hi = max(i - 1, s_start), i + 1
             w_dot = (rates[hi - s_start] - rates[lo - s_start]) / (time[hi] - time[lo])
-            force_sum += C.T @ (accel[i] - accel_bias - np.cross(w, np.cross(w, lever)) - np.cross(w_dot, lever))
+            # the specific force at the lever arm of a body whose origin does not accelerate
+            specific_force_into(zero, w, zero, w_dot, lever, zero, lever_term)
+            force_sum += C.T @ (accel[i] - accel_bias - lever_term)
             n_force += 1
         if valid_m[i]:
             field_sum += C.T @ (mag[i] - mag_bias)
