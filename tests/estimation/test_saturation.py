@@ -35,13 +35,21 @@ def _device(signal_fine, bandwidth):
     return out[::OVERSAMPLE]
 
 
-def spin_case(spin=500.0, transverse=1.5, duration=0.6, start=0.1, stop=0.5):
-    """A probe spun about its long axis far past full scale by a strike, then stopped."""
+def spin_case(spin=500.0, transverse=1.5, duration=0.6, start=0.1, stop=0.5, tumble=0.0):
+    """A probe spun about its long axis far past full scale by a strike, then stopped.
+
+    ``tumble`` (rad/s) adds a transverse rate fixed in inertial axes during the spin, as
+    Euler's equations give a slender body: in body axes it turns at ``-spin``.
+    """
     n = int(duration * FS * OVERSAMPLE) + 1
     t = np.arange(n) / (FS * OVERSAMPLE)
     omega = np.zeros((n, 3))
     omega[:, 1] = transverse
-    omega[(t >= start) & (t < stop), 0] = spin
+    spinning = (t >= start) & (t < stop)
+    omega[spinning, 0] = spin
+    phase = -spin * (t[spinning] - start)
+    omega[spinning, 1] += tumble * np.cos(phase)
+    omega[spinning, 2] += tumble * np.sin(phase)
     e = np.array([0.1, -0.2, 0.3, 0.9])
     e /= np.linalg.norm(e)
     quats = np.empty((n, 4))
@@ -79,6 +87,22 @@ def test_spin_past_full_scale_is_recovered_from_the_magnetometer():
     assert _final_attitude_error_deg(time_s, rates, quats) < 2.0
     spinning = filled[:, 0] & (time_s > 0.15) & (time_s < 0.45)
     assert abs(np.mean(rates[spinning, 0]) - 500.0) < 1.0
+
+
+def test_the_tumble_is_read_through_the_gyro_filter():
+    """In body axes the tumble of a spinning probe turns at the spin rate, and the gyro's own
+    anti-alias filter (256 Hz) turns it by ~45 degrees at 80 Hz: integrated as recorded, the
+    long axis tumbles about the wrong axis. Divided by the filter's response it does not."""
+    time_s, gyro, mag, quats = spin_case(tumble=2.0)
+    clipped = clipped_axes(gyro, FULL_SCALE)
+    as_recorded, _ = fill_clipped_rates(time_s, gyro, clipped, mag, 100.0, ORDER, FS * OVERSAMPLE)
+    corrected, filled = fill_clipped_rates(time_s, gyro, clipped, mag, 100.0, ORDER, FS * OVERSAMPLE,
+                                           gyro_bandwidth_hz=256.0)
+    # 0.4 s of a 2 rad/s tumble is 46 degrees of it (measured: 37 degrees off, and 2.3)
+    assert _final_attitude_error_deg(time_s, as_recorded, quats) > 20.0
+    assert _final_attitude_error_deg(time_s, corrected, quats) < 3.0
+    outside = ~filled[:, 0]
+    np.testing.assert_array_equal(corrected[outside], as_recorded[outside])
 
 
 def test_a_field_along_the_spin_axis_is_not_used():

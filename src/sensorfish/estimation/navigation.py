@@ -532,7 +532,8 @@ def _process_noise(par, impact, dt, nom, Qd):
 
 
 @njit(cache=True)
-def run_filter(time, accel, gyro, pressure, mag, valid_acc, valid_p, valid_m, impact, rate_var, force_var,
+def run_filter(time, accel, gyro, pressure, mag, valid_acc, valid_p, valid_m, spin_axis_acc, spin_axis_mag, impact,
+               rate_var, force_var,
                s0, epoch_samples, n_epochs, jacobian_samples, nom0, P0, body, field, par,
                lever_a, lever_p, earth_field, fix_epoch, fix_position, fix_variance,
                nom_prior, nom_post, P_prior, P_post, Phi, corrections, nis, accepted, model_ok, omega_out):
@@ -543,7 +544,13 @@ def run_filter(time, accel, gyro, pressure, mag, valid_acc, valid_p, valid_m, im
     :mod:`sensorfish.estimation.saturation`); it enters the attitude error as a random
     walk, ``rate_var dt^2`` per sample; ``force_var[i]`` ((m/s^2)^2), the variance of the
     specific force beyond the accelerometer's full scale, enters the velocity error the same
-    way. Returns the number of epochs completed (``n_epochs`` unless the state or covariance
+    way. ``spin_axis_acc[i]`` and ``spin_axis_mag[i]`` (-1: none) are the body axis of sample
+    ``i`` spinning past the gyro's range, where ``valid_acc`` / ``valid_m`` are False: only
+    that axis of the accelerometer / magnetometer is compared with the model, as a scalar
+    update. Both readings are invariant under the spin, so the sensors' anti-alias filters
+    pass them whole and the epoch's end-point Jacobian row holds for all its samples; the
+    transverse axes turn several times an epoch and are filtered (``saturation.py``).
+    Returns the number of epochs completed (``n_epochs`` unless the state or covariance
     became non-finite, which stops the pass).
     """
     state13 = np.empty(13)
@@ -574,6 +581,13 @@ def run_filter(time, accel, gyro, pressure, mag, valid_acc, valid_p, valid_m, im
     f_pred = np.empty(3)
     acc_meas = np.zeros(3)
     acc_pred = np.zeros(3)
+    axial_meas = np.zeros(3)
+    axial_pred = np.zeros(3)
+    axial_norm2 = np.zeros(3)
+    n_axial = np.zeros(3)
+    mag_axial_meas = np.zeros(3)
+    mag_axial_pred = np.zeros(3)
+    n_mag_axial = np.zeros(3)
     mag_meas = np.zeros(3)
     mag_pred = np.zeros(3)
     e_next = np.empty(4)
@@ -607,6 +621,13 @@ def run_filter(time, accel, gyro, pressure, mag, valid_acc, valid_p, valid_m, im
             acc_pred[i] = 0.0
             mag_meas[i] = 0.0
             mag_pred[i] = 0.0
+            axial_meas[i] = 0.0
+            axial_pred[i] = 0.0
+            axial_norm2[i] = 0.0
+            n_axial[i] = 0.0
+            mag_axial_meas[i] = 0.0
+            mag_axial_pred[i] = 0.0
+            n_mag_axial[i] = 0.0
         n_acc = 0
         n_p = 0
         n_m = 0
@@ -648,6 +669,13 @@ def run_filter(time, accel, gyro, pressure, mag, valid_acc, valid_p, valid_m, im
                         acc_meas[c] += accel[i, c]
                         acc_pred[c] += f_pred[c]
                     n_acc += 1
+                elif spin_axis_acc[i] >= 0:
+                    a = spin_axis_acc[i]
+                    specific_force(nom, omega_a, udot1, lever_a, gravity, f_pred)
+                    axial_meas[a] += accel[i, a]
+                    axial_pred[a] += f_pred[a]
+                    axial_norm2[a] += accel[i, 0] ** 2 + accel[i, 1] ** 2 + accel[i, 2] ** 2
+                    n_axial[a] += 1.0
                 if valid_p[i]:
                     predicted = port_pressure_model(time[i], nom, body, field, par, lever_p, flow,
                                                     use_field_pressure, outside_offset)
@@ -662,6 +690,13 @@ def run_filter(time, accel, gyro, pressure, mag, valid_acc, valid_p, valid_m, im
                         mag_pred[c] += (Q[c, 0] * earth_field[0] + Q[c, 1] * earth_field[1]
                                         + Q[c, 2] * earth_field[2] + nom[N_BM + c])
                     n_m += 1
+                elif use_mag and spin_axis_mag[i] >= 0:
+                    a = spin_axis_mag[i]
+                    Q = rotation_matrix(nom[N_E:N_E + 4])
+                    mag_axial_meas[a] += mag[i, a]
+                    mag_axial_pred[a] += (Q[a, 0] * earth_field[0] + Q[a, 1] * earth_field[1]
+                                          + Q[a, 2] * earth_field[2] + nom[N_BM + a])
+                    n_mag_axial[a] += 1.0
                 # Heun step of position and of the inertial velocity, taken to the body axes of the
                 # exact rotation step: integrating the body velocity's -w x v with Heun at a
                 # clipped-gyro spin (|w| dt ~ 0.5 rad) grows it by ~1 % a sample
@@ -735,6 +770,23 @@ def run_filter(time, accel, gyro, pressure, mag, valid_acc, valid_p, valid_m, im
             ok, value = joseph_update(dx, P, y3, H3, R3, par[PAR_GATE_3])
             accepted[k + 1, GROUP_ACCEL] = 1 if ok else 0
             nis[k + 1, GROUP_ACCEL] = value
+        for a in range(3):
+            if n_axial[a] >= minimum and n_axial[a] > 0:
+                # the spin axis alone; its lever arm's tangential term from the epoch's rate change
+                corrected_rate(gyro[i_start], nom, omega_b)
+                span = time[i_end] - time[i_start]
+                b, c = (a + 1) % 3, (a + 2) % 3
+                tangential_a = ((omega_a[b] - omega_b[b]) * lever_a[c] - (omega_a[c] - omega_b[c]) * lever_a[b]) / span
+                accel_jacobian(Jh, omega_a, nom, H3)
+                for j in range(NX):
+                    H1[0, j] = H3[a, j]
+                averaged = n_axial[a] * span / epoch_samples
+                R1[0, 0] = (par[PAR_ACC_N2] / (2.0 * averaged) + par[PAR_ACC_LSB_VAR] / n_axial[a]
+                            + par[PAR_ACC_FLOOR_VAR] + par[PAR_ACC_GAIN_VAR] * axial_norm2[a] / n_axial[a])
+                y1[0] = axial_meas[a] / n_axial[a] - (axial_pred[a] / n_axial[a] + tangential_a) - (H1 @ dx)[0]
+                ok, value = joseph_update(dx, P, y1, H1, R1, par[PAR_GATE_1])
+                accepted[k + 1, GROUP_ACCEL] = 1 if ok else 0
+                nis[k + 1, GROUP_ACCEL] = value
         # pressure
         if n_p >= minimum and n_p > 0:
             span = time[i_end] - time[i_start]
@@ -769,6 +821,18 @@ def run_filter(time, accel, gyro, pressure, mag, valid_acc, valid_p, valid_m, im
             ok, value = joseph_update(dx, P, y3, H3, R3, par[PAR_GATE_3])
             accepted[k + 1, GROUP_MAG] = 1 if ok else 0
             nis[k + 1, GROUP_MAG] = value
+        for a in range(3):
+            if use_mag and n_mag_axial[a] >= minimum and n_mag_axial[a] > 0 and (k + 1) % mag_every == 0:
+                span = time[i_end] - time[i_start]
+                magnetometer_jacobian(nom, earth_field, H3)
+                for j in range(NX):
+                    H1[0, j] = H3[a, j]
+                averaged = n_mag_axial[a] * span / epoch_samples
+                R1[0, 0] = par[PAR_M_N2] / (2.0 * averaged) + par[PAR_M_LSB_VAR] / n_mag_axial[a] + par[PAR_M_FLOOR_VAR]
+                y1[0] = mag_axial_meas[a] / n_mag_axial[a] - mag_axial_pred[a] / n_mag_axial[a] - (H1 @ dx)[0]
+                ok, value = joseph_update(dx, P, y1, H1, R1, par[PAR_GATE_1])
+                accepted[k + 1, GROUP_MAG] = 1 if ok else 0
+                nis[k + 1, GROUP_MAG] = value
         # position fixes at this epoch
         while fix_next < fix_epoch.shape[0] and fix_epoch[fix_next] == k + 1:
             for r in range(3):

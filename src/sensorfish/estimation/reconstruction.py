@@ -425,10 +425,16 @@ def reconstruct(recording, field, release, *, body=None, fluid=None, settings: F
     gyro = np.ascontiguousarray(recording.gyro, dtype=float)
     if not np.all(np.isfinite(gyro[s0:])):
         raise InputError("recording gyro has non-finite samples after release: the attitude cannot be propagated")
-    gyro_filled, filled, unknown_rate = _clipped_gyro(recording, gyro, flags, use_mag, profile)
+    gyro_filled, filled_axes, unknown_rate = _clipped_gyro(recording, gyro, flags, use_mag, profile)
+    filled = filled_axes.any(axis=1)
     rate_var = np.where(unknown_rate, settings.clipped_rate_sd**2, np.where(filled, settings.filled_rate_sd**2, 0.0))
     # the magnetometer was read for the rate; spinning faster than the sensor filters pass
     # faithfully, neither it nor the accelerometer is compared with the per-sample model
+    # their spin axis still is (run_filter's spin_axis), where every rate is known: the lever
+    # arm's centripetal term needs the transverse rates a strike's impulse clips
+    axis = np.where(filled & ~unknown_rate, np.argmax(filled_axes, axis=1), -1).astype(np.int64)
+    spin_axis_acc = np.where(valid_acc, axis, -1)
+    spin_axis_mag = np.where(valid_m, axis, -1)
     valid_m &= ~filled
     valid_acc &= ~filled
     accel = np.ascontiguousarray(np.nan_to_num(recording.accel), dtype=float)
@@ -508,7 +514,9 @@ def reconstruct(recording, field, release, *, body=None, fluid=None, settings: F
     def run(k_start, n, nom_start, P_start, arrays):
         """The filter over epochs k_start .. k_start + n into ``arrays`` (indexed from k_start)."""
         return nav.run_filter(
-            t_field, accel, gyro_filled, pressure, mag, valid_acc, valid_p, valid_m, impact, rate_var, force_var,
+            t_field, accel, gyro_filled, pressure, mag, valid_acc, valid_p, valid_m, axial_acc, axial_mag,
+            impact, rate_var,
+            force_var,
             s0 + k_start * M, M, n, settings.jacobian_samples, nom_start, P_start, model, field, par,
             inst.lever_a, inst.lever_p, earth, fix_epoch - k_start, fix_position, fix_variance,
             arrays["nom_prior"], arrays["nom_post"], arrays["P_prior"], arrays["P_post"], arrays["Phi"],
@@ -524,12 +532,23 @@ def reconstruct(recording, field, release, *, body=None, fluid=None, settings: F
     episodes = (_realignment_episodes(unknown_rate | filled | impact, unknown_rate, s0, M, E)
                 if use_mag and settings.realignment else [])
 
+    # the spin axis's readings are used only once the episode's attitude has been re-aligned: before,
+    # the attitude can be off by anything and the linear update would put the axial residual
+    # into the accelerometer's bias, which the re-alignment's window then reads the force with
+    axial_acc, axial_mag = np.full(n_samples, -1, dtype=np.int64), np.full(n_samples, -1, dtype=np.int64)
+
+    def use_axial(ka, kb):
+        """Compare the spin axis in epochs [ka, kb); True if it has samples there."""
+        span = slice(s0 + ka * M, s0 + kb * M)
+        axial_acc[span], axial_mag[span] = spin_axis_acc[span], spin_axis_mag[span]
+        return bool((axial_acc[span] >= 0).any() or (axial_mag[span] >= 0).any())
+
     def carry(ka, kb):
         """The attitude of epoch ka's post carried to epoch kb by the gyro alone."""
         return _gyro_carried(out["nom_post"][ka], gyro_filled, t_field, s0 + ka * M, s0 + kb * M)[1][-1]
 
     completed, realignments = _filter_with_realignment(run, out, nom0, P0, E, episodes, turn_for, carry,
-                                                       settings)
+                                                       use_axial, settings)
     filtered_at = _time.perf_counter()
     K = completed + 1
     # a re-alignment replaced the post at its epoch: the smoother runs on each side of it alone
@@ -564,7 +583,7 @@ def reconstruct(recording, field, release, *, body=None, fluid=None, settings: F
 def _clipped_gyro(recording, gyro, flags, use_mag, profile):
     """Gyro with clipped axes reconstructed from the magnetometer where it can be (saturation.py).
 
-    Returns ``(rates, filled, unknown)``: the rates, the samples with an axis replaced, and the
+    Returns ``(rates, filled, unknown)``: the rates, the (n x 3) mask of the axes replaced, and the
     samples with an axis at full scale that was not replaced (or flagged saturated), whose rate
     beyond full scale nothing measured. A blade strike's impulse clips the two short axes for a
     few milliseconds inside the long axis's spin: those samples are both.
@@ -575,12 +594,14 @@ def _clipped_gyro(recording, gyro, flags, use_mag, profile):
     clipped = clipped_axes(gyro, full_scale)
     flagged = (flags & FLAG_GYRO_SATURATED) != 0
     if not (use_mag and clipped.any()):
-        return gyro, np.zeros(gyro.shape[0], dtype=bool), clipped.any(axis=1) | flagged
+        return gyro, np.zeros(gyro.shape, dtype=bool), clipped.any(axis=1) | flagged
     bandwidth = float(meta.get("magnetometer_bandwidth_hz", profile.magnetometer.bandwidth_hz))
+    gyro_bandwidth = float(meta.get("gyroscope_bandwidth_hz", profile.gyroscope.bandwidth_hz))
     rates, filled = fill_clipped_rates(recording.time_s, gyro, clipped, recording.magnetometer, bandwidth,
-                                       profile.filter_order, recording.sample_rate_hz * profile.oversample)
+                                       profile.filter_order, recording.sample_rate_hz * profile.oversample,
+                                       gyro_bandwidth_hz=gyro_bandwidth)
     unknown = (clipped & ~filled).any(axis=1) | (flagged & ~filled.any(axis=1))
-    return np.ascontiguousarray(rates), filled.any(axis=1), unknown
+    return np.ascontiguousarray(rates), filled, unknown
 
 
 def _parameters(settings: FilterSettings, inst: _Instrument, field, use_mag: bool) -> np.ndarray:
@@ -699,7 +720,7 @@ def _realignment_episodes(lost, unknown_rate, s0, M, n_epochs):
     return episodes
 
 
-def _filter_with_realignment(run, out, nom0, P0, n_epochs, episodes, turn_for, carry, settings):
+def _filter_with_realignment(run, out, nom0, P0, n_epochs, episodes, turn_for, carry, use_axial, settings):
     """Forward pass, re-aligned after each episode of lost attitude (``episodes`` from
     :func:`_realignment_episodes`).
 
@@ -711,7 +732,9 @@ def _filter_with_realignment(run, out, nom0, P0, n_epochs, episodes, turn_for, c
     composed with the gyro-carried attitude (``carry``), it is applied to the state at ``ka``
     (just after the rate was lost) and the pass runs again from there, so the spin between
     ``ka`` and ``kb`` carries it too: a fixed inertial rotation commutes with the gyro's
-    body-axes propagation. Returns (epochs completed, one record per measured correction).
+    body-axes propagation. ``use_axial(ka, kb)`` then adds the spin axis's readings over the
+    episode (``run_filter``'s ``spin_axis_*``); where it has any, the pass runs again from ``ka``
+    even when no turn is applied. Returns (epochs completed, one record per measured correction).
     """
     k, nom, P = 0, nom0, P0
     decisions = []
@@ -743,8 +766,12 @@ def _filter_with_realignment(run, out, nom0, P0, n_epochs, episodes, turn_for, c
                 nom, P = _turned(out["nom_post"][ka], out["P_post"][ka], D, settings.realignment_sd)
                 out["nom_post"][ka] = nom
                 out["P_post"][ka] = P
+                use_axial(ka, kb)
                 k = ka
                 continue
+        if use_axial(ka, kb):
+            k, nom, P = ka, out["nom_post"][ka].copy(), out["P_post"][ka].copy()
+            continue
         k, nom, P = kb, out["nom_post"][kb].copy(), out["P_post"][kb].copy()
     done = _run_resumed(run, out, k, n_epochs - k, nom, P)
     return k + done, decisions

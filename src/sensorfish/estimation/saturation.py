@@ -20,6 +20,16 @@ the projection lags by more than 150 degrees. Dividing by ``H(f)`` at the spin f
 the attitude rather than a lagged one. Integrated, ``-d(theta)/dt`` telescopes: the roll
 error at any time is the angle error of the field at that time, not a random walk of the
 per-sample noise.
+
+The gyro's unclipped axes need the same correction. Euler's equations for an axisymmetric
+body turn its transverse rate in body axes at ``w_a (I_a - I_t) / I_t``; for a slender probe
+(``I_a ~ 0.1 I_t`` dry, less with the transverse added inertia) that is within 5-10 % of
+``-w_a``: the tumble rate is nearly fixed in inertial axes and, in body axes, spins with the
+field. The gyro's own anti-alias filter (256 Hz for the Sensor Fish) delays it by ~1.6 ms,
+which at a 50 Hz spin turns the tumble axis by ~30 degrees (measured on ``kaplan_strike``:
+the recorded transverse rate is turned 30 degrees from the truth's) and the integrated long axis
+points the wrong way. Dividing the transverse pair by the gyro filter's ``H(f)`` at the
+field's spin frequency takes that out (to 3 degrees on the same samples).
 """
 
 from __future__ import annotations
@@ -60,12 +70,13 @@ def runs(mask):
 
 
 def fill_clipped_rates(time_s, gyro, clipped, reference, bandwidth_hz, order, filter_rate_hz,
-                       margin=64, pad=32, smoothing=17, min_projection=0.2):
+                       margin=64, pad=32, smoothing=17, min_projection=0.2, gyro_bandwidth_hz=0.0):
     """Gyro samples with each clipped axis replaced by the rate the reference vector turns at.
 
     ``reference`` (n x 3, body axes) is an inertially fixed vector as the device measured
     it (the magnetometer); ``bandwidth_hz``, ``order`` and ``filter_rate_hz`` describe its
-    anti-alias filter. ``clipped`` is the (n x 3) mask of :func:`clipped_axes`. The spin
+    anti-alias filter, ``gyro_bandwidth_hz`` the gyro's (same order and rate; 0: no
+    correction of the unclipped axes, module docstring). ``clipped`` is the (n x 3) mask of :func:`clipped_axes`. The spin
     frequency used for the filter correction is the measured angle's Savitzky-Golay
     derivative over ``smoothing`` samples. Each run is widened by ``pad`` samples on either
     side (the gyro's filter transient) and read from ``margin`` samples either side. A run whose projection on the plane normal to
@@ -104,6 +115,11 @@ def fill_clipped_rates(time_s, gyro, clipped, reference, bandwidth_hz, order, fi
             theta = np.unwrap(np.angle(z_true))
             rho2 = np.abs(z_true) ** 2
             w = rates[lo:hi]
+            if gyro_bandwidth_hz > 0.0:
+                tumble = (w[:, b] + 1j * w[:, c]) / lowpass_response(spin_hz, gyro_bandwidth_hz, order, filter_rate_hz)
+                inside = slice(start - lo, stop - lo)
+                w[inside, b] = tumble[inside].real
+                w[inside, c] = tumble[inside].imag
             coupling = window[:, a] * (w[:, b] * z_true.real + w[:, c] * z_true.imag) / rho2
             w_a = -np.gradient(theta, t) + coupling
             rates[start:stop, a] = w_a[start - lo:stop - lo]
