@@ -4,6 +4,7 @@
     python benchmarks/bench_reconstruct.py --minutes 1 --json
     python benchmarks/bench_reconstruct.py --field-data-only --json   # the field_data deployments only
     python benchmarks/bench_reconstruct.py --ensemble 12 --json       # 12 passages with fresh CFD errors
+    python benchmarks/bench_reconstruct.py --strikes 60 --json        # the strike passages among 90 releases
 
 Speed: a Sensor Fish drifting for ``--minutes`` in a gridded parabolic channel (float32 grid,
 hydrostatic pressure) is simulated, recorded with the full instrument model, then
@@ -132,6 +133,58 @@ def ensemble(count, amplitude=0.2, wavelength=8.0, settings=None):
     return {"cfd_error_rms_m_s": amplitude, "cfd_error_scale_m": wavelength, "summary": summary, "passages": rows}
 
 
+def strike_ensemble(count, settings=None):
+    """The passages that strike or scrape among releases 0 .. count - 1 of the field_data
+    ``kaplan_strike`` scenario (annulus 2.2-3.4 m) and 0 .. count / 2 - 1 of ``kaplan_wall_scrape``
+    (3.45-3.7 m), recorded as field_data is (seed 3) and reconstructed as the CLI does: the
+    spread that the four field_data strike passages (releases 1, 55, 12 and wall 7) are draws of."""
+    import copy
+    import tempfile
+    from dataclasses import replace as replace_dataclass
+
+    from sensorfish.estimation import read_truth_csv
+    from sensorfish.events.detect import detect_events
+    from sensorfish.scenario import load_scenario
+    from sensorfish.sensors.deployment import synthesise_deployment, write_deployment
+    from sensorfish.sensors.recording import read_recording
+
+    field = load_field(REPO / "cfd_fields" / "kaplan.h5").to_flow_field()
+    rows = []
+    for name, releases in (("kaplan_strike", range(count)), ("kaplan_wall_scrape", range(count // 2))):
+        scenario = load_scenario(REPO / "field_data" / "scenarios" / f"{name}.toml")
+        for index in releases:
+            raw = copy.deepcopy(scenario.raw)
+            raw["deployment"]["release"] = index
+            try:
+                dep = synthesise_deployment(replace_dataclass(scenario, raw=raw), seed=3)
+            except ValueError:  # the release point is inside a solid
+                continue
+            kinds = set(dep.truth_events["kind"]) if len(dep.truth_events) else set()
+            if dep.status != "exited" or not kinds & {"strike", "scrape"}:
+                continue
+            with tempfile.TemporaryDirectory() as folder:  # read back as field_data is
+                write_deployment(dep, Path(folder))
+                recording = read_recording(Path(folder) / "recording.h5")
+                truth = read_truth_csv(Path(folder) / "truth.csv")
+            release = truth.position[np.searchsorted(truth.time_s, 1.0)]
+            impacts = [(e.t_start, e.t_end) for e in detect_events(recording) if e.kind in ("strike", "scrape")]
+            rec = reconstruct(recording, field, release, release_time=1.0, field_time_offset=-1.0, impacts=impacts,
+                              baselines=False, settings=settings)
+            a = evaluate(rec, truth)["smoothed"]
+            rows.append({"scenario": name, "release": index, "position_rmse_m": a["position_rmse_m"],
+                         "attitude_rmse_deg": a["attitude_rmse_deg"], "within_2sigma_all": a["within_2sigma_all"],
+                         "diverged": rec.diagnostics.diverged})
+    summary = {"passages": len(rows)}
+    for key in ("position_rmse_m", "attitude_rmse_deg", "within_2sigma_all"):
+        values = [r[key] for r in rows]
+        summary[f"{key}_quartiles"] = [float(q) for q in np.percentile(values, [25, 50, 75])]
+    summary["position_below_0.25_m"] = sum(r["position_rmse_m"] < 0.25 for r in rows)
+    summary["attitude_below_3_deg"] = sum(r["attitude_rmse_deg"] < 3.0 for r in rows)
+    summary["attitude_below_10_deg"] = sum(r["attitude_rmse_deg"] < 10.0 for r in rows)
+    summary["within_2sigma_in_band"] = sum(0.90 <= r["within_2sigma_all"] <= 0.98 for r in rows)
+    return {"summary": summary, "passages": rows}
+
+
 FIELD_DATA = {
     "kaplan_clean": "cfd_fields/kaplan.h5", "kaplan_cfd_error": "cfd_fields/kaplan.h5", "kaplan_strike": "cfd_fields/kaplan.h5",
     "kaplan_scrape": "cfd_fields/kaplan.h5", "kaplan_wall_scrape": "cfd_fields/kaplan.h5",
@@ -172,7 +225,12 @@ def main():
     parser.add_argument("--field-data-only", action="store_true")
     parser.add_argument("--ensemble", type=int, default=0, metavar="N",
                         help="only N Kaplan passages with fresh CFD errors and releases (spread of the figures)")
+    parser.add_argument("--strikes", type=int, default=0, metavar="N",
+                        help="only the strike passages among N (+ N/2 wall) releases of the field_data scenarios")
     args = parser.parse_args()
+    if args.strikes:
+        print(json.dumps({"strikes": strike_ensemble(args.strikes)}, indent=None if args.json else 2))
+        return
     if args.ensemble:
         print(json.dumps({"ensemble": ensemble(args.ensemble)}, indent=None if args.json else 2))
         return

@@ -1234,8 +1234,10 @@ diagnosis):
   (0.17 m against 0.15 m; 0.157 m against 0.150 m on the baseline's own span: the IMU sees the flow error only
   through its change along the path); `kaplan_clean` meets position and attitude but is
   under-confident (99.0 % inside 2 sigma, round 7). Through saturating blade strikes the attitude
-  now comes back after the strike (re-alignment about the Earth's field and a solid constraint:
-  11-35 deg, was 22-134 deg; 67-84 % inside 2 sigma), the position does not (0.5-3.1 m): the
+  now comes back after the strike (re-alignment about the Earth's field, a solid constraint and
+  the spin axis's readings through the spin: 8-36 deg, was 22-134 deg; 53-87 % inside 2 sigma;
+  median 11 deg over 37 strike passages, `bench_reconstruct.py --strikes 60`), the position does
+  not (0.36-2.9 m; median 0.57 m): the
   velocity change lost in the clipped accelerometer samples leaves a horizontal offset that
   nothing after the strike observes without a recovery fix.
 * **Event detection on the synthetic deployments** (`RESULTS.md`, `score_field_data.py`): the

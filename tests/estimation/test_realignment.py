@@ -150,7 +150,7 @@ def test_strike_passages_keep_their_attitude(name):
     """Measured 8-36 degrees (benchmarks/RESULTS.md); without the re-alignment 73-134.
 
     The fraction inside 2 sigma is a floor, not a target: over 37 strike passages
-    (``bench_reconstruct.py --strikes``) it ranges 0.33-0.99 and one passage is one draw;
+    (``bench_reconstruct.py --strikes``) it ranges 0.31-0.93 and one passage is one draw;
     ``kaplan_wall_scrape`` measures 0.53."""
     rec, truth, _ = _strike_passage(name)
     assert any(d["applied"] for d in rec.diagnostics.realignments)
