@@ -1235,9 +1235,9 @@ diagnosis):
   through its change along the path); `kaplan_clean` meets position and attitude but is
   under-confident (99.0 % inside 2 sigma, round 7). Through saturating blade strikes the attitude
   now comes back after the strike (re-alignment about the Earth's field, a solid constraint and
-  the spin axis's readings through the spin: 8-36 deg, was 22-134 deg; 53-87 % inside 2 sigma;
-  median 11 deg over 37 strike passages, `bench_reconstruct.py --strikes 60`), the position does
-  not (0.36-2.9 m; median 0.57 m): the
+  the spin axis's readings through the spin: 8-33 deg, was 22-134 deg; 63-88 % inside 2 sigma;
+  median 12 deg over 37 strike passages, `bench_reconstruct.py --strikes 60`), the position does
+  not (0.37-2.9 m; median 0.50 m): the
   velocity change lost in the clipped accelerometer samples leaves a horizontal offset that
   nothing after the strike observes without a recovery fix.
 * **Event detection on the synthetic deployments** (`RESULTS.md`, `score_field_data.py`): the

@@ -147,18 +147,18 @@ def _strike_passage(name, **settings):
 
 @pytest.mark.parametrize("name", KAPLAN_STRIKES)
 def test_strike_passages_keep_their_attitude(name):
-    """Measured 8-36 degrees (benchmarks/RESULTS.md); without the re-alignment 73-134.
+    """Measured 8-33 degrees (benchmarks/RESULTS.md); without the re-alignment 73-134.
 
     The fraction inside 2 sigma is a floor, not a target: over 37 strike passages
-    (``bench_reconstruct.py --strikes``) it ranges 0.31-0.93 and one passage is one draw;
-    ``kaplan_wall_scrape`` measures 0.53."""
+    (``bench_reconstruct.py --strikes``) it ranges 0.41-0.98 and one passage is one draw;
+    the field_data ones measure 0.63-0.88."""
     rec, truth, _ = _strike_passage(name)
     assert any(d["applied"] for d in rec.diagnostics.realignments)
     s = rec.smoothed
     metrics = accuracy(s.time_s, s.position, s.quaternion, s.velocity_inertial(), truth)
     metrics.update(consistency(s.time_s, s.position, s.quaternion, s.velocity_body, s.covariance9, truth))
     assert metrics["attitude_rmse_deg"] < 40.0
-    assert metrics["within_2sigma_all"] > 0.5
+    assert metrics["within_2sigma_all"] > 0.55
 
 
 @pytest.mark.parametrize("name", ("kaplan_strike", "kaplan_strikes_saturated"))
@@ -166,7 +166,7 @@ def test_the_long_axis_is_held_through_the_spin(name):
     """While the gyro's long axis is clipped (1.7 s at up to 30 000 deg/s after the strike) the
     spin axis's accelerometer and magnetometer readings, which the spin does not turn, are
     compared with the model. The long axis's pointing error over the spin (from 0.2 s after
-    it starts): measured 3.0 and 2.0 degrees; 4.6 and 4.7 without them (and without the tumble
+    it starts): measured 2.7 and 1.8 degrees; 4.6 and 4.7 without them (and without the tumble
     read through the gyro's filter, saturation.py)."""
     rec, truth, _ = _strike_passage(name)
     recording = read_recording(REPO / "field_data" / name / "recording.h5")

@@ -67,7 +67,7 @@ class FilterSettings:
     impact_padding_s: float = 0.02
     # body rate where the gyro is clipped: reconstructed from the magnetometer's spin
     # (sensorfish.estimation.saturation), else unknown beyond full scale
-    filled_rate_sd: float = 2.0  # rad/s, 1-sigma of a reconstructed rate sample
+    filled_rate_sd: float = 5.0  # rad/s, 1-sigma of a reconstructed rate sample (round 8: measured 1.5-2.8 rms at 34-56 Hz)
     clipped_rate_sd: float = 200.0  # rad/s, 1-sigma of the rate beyond full scale of a clipped sample
     clipped_accel_sd: float = 1000.0  # m/s^2, 1-sigma of the specific force beyond full scale of a saturated sample
     velocity_noise_psd: float = 1e-4  # (m/s)^2/s, white buffeting on the body velocity
