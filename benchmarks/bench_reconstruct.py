@@ -142,8 +142,8 @@ def strike_ensemble(count, settings=None):
     import tempfile
     from dataclasses import replace as replace_dataclass
 
+    from sensorfish.errors import InputError
     from sensorfish.estimation import read_truth_csv
-    from sensorfish.events.detect import detect_events
     from sensorfish.scenario import load_scenario
     from sensorfish.sensors.deployment import synthesise_deployment, write_deployment
     from sensorfish.sensors.recording import read_recording
@@ -157,7 +157,7 @@ def strike_ensemble(count, settings=None):
             raw["deployment"]["release"] = index
             try:
                 dep = synthesise_deployment(replace_dataclass(scenario, raw=raw), seed=3)
-            except ValueError:  # the release point is inside a solid
+            except InputError:  # the release point is inside a solid
                 continue
             kinds = set(dep.truth_events["kind"]) if len(dep.truth_events) else set()
             if dep.status != "exited" or not kinds & {"strike", "scrape"}:
@@ -166,10 +166,7 @@ def strike_ensemble(count, settings=None):
                 write_deployment(dep, Path(folder))
                 recording = read_recording(Path(folder) / "recording.h5")
                 truth = read_truth_csv(Path(folder) / "truth.csv")
-            release = truth.position[np.searchsorted(truth.time_s, 1.0)]
-            impacts = [(e.t_start, e.t_end) for e in detect_events(recording) if e.kind in ("strike", "scrape")]
-            rec = reconstruct(recording, field, release, release_time=1.0, field_time_offset=-1.0, impacts=impacts,
-                              baselines=False, settings=settings)
+            rec = reconstruct_as_field_data(recording, truth, field, baselines=False, settings=settings)
             a = evaluate(rec, truth)["smoothed"]
             rows.append({"scenario": name, "release": index, "position_rmse_m": a["position_rmse_m"],
                          "attitude_rmse_deg": a["attitude_rmse_deg"], "within_2sigma_all": a["within_2sigma_all"],
@@ -193,19 +190,26 @@ FIELD_DATA = {
 }
 
 
+def reconstruct_as_field_data(recording, truth, field, **options):
+    """A field_data-style deployment reconstructed as the CLI does: released 1.0 s into the
+    recording (after the pipe hold) at the truth's position there, impacts from event detection."""
+    from sensorfish.events.detect import detect_events
+
+    release = truth.position[np.searchsorted(truth.time_s, 1.0)]
+    impacts = [(e.t_start, e.t_end) for e in detect_events(recording) if e.kind in ("strike", "scrape")]
+    return reconstruct(recording, field, release, release_time=1.0, field_time_offset=-1.0, impacts=impacts,
+                       **options)
+
+
 def field_deployments():
     from sensorfish.estimation import read_truth_csv
-    from sensorfish.events.detect import detect_events
     from sensorfish.sensors.recording import read_recording
 
     out = []
     for name, field_path in FIELD_DATA.items():
         recording = read_recording(REPO / "field_data" / name / "recording.h5")
         truth = read_truth_csv(REPO / "field_data" / name / "truth.csv")
-        release = truth.position[np.searchsorted(truth.time_s, 1.0)]
-        impacts = [(e.t_start, e.t_end) for e in detect_events(recording) if e.kind in ("strike", "scrape")]
-        rec = reconstruct(recording, load_field(REPO / field_path).to_flow_field(), release, release_time=1.0,
-                          field_time_offset=-1.0, impacts=impacts)
+        rec = reconstruct_as_field_data(recording, truth, load_field(REPO / field_path).to_flow_field())
         row = {"deployment": name}
         metrics = evaluate(rec, truth)  # what `sensorfish reconstruct --truth` writes to metrics.json
         for track_name in ("smoothed", "filtered", "strapdown", "model_only"):

@@ -169,6 +169,8 @@ def test_the_long_axis_is_held_through_the_spin(name):
     it starts): measured 2.7 and 1.8 degrees; 4.6 and 4.7 without them (and without the tumble
     read through the gyro's filter, saturation.py)."""
     rec, truth, _ = _strike_passage(name)
+    # one update an epoch through most of the spin's ~100 epochs, counted in its own one-degree group
+    assert rec.diagnostics.accepted["accelerometer_spin_axis"] > 50
     recording = read_recording(REPO / "field_data" / name / "recording.h5")
     saturated = np.flatnonzero(recording.flags & FLAG_GYRO_SATURATED)
     s = rec.smoothed

@@ -62,11 +62,13 @@ ERROR_STATE_NAMES = (
  PAR_Q_V, PAR_ACC_GAIN_VAR, PAR_SOLID_VAR) = range(34)
 PAR_SIZE = 34
 
-# measurement groups (columns of the per-epoch diagnostics)
-GROUP_ACCEL, GROUP_PRESSURE, GROUP_MAG, GROUP_FIX, GROUP_SOLID = 0, 1, 2, 3, 4
-GROUP_NAMES = ("accelerometer", "pressure", "magnetometer", "position_fix", "solid_constraint")
-GROUP_DOF = (3, 1, 3, 3, 1)
-N_GROUPS = 5
+# measurement groups (columns of the per-epoch diagnostics); the spin-axis groups are the one
+# axis of the accelerometer / magnetometer compared while the gyro's spin is read from the field
+GROUP_ACCEL, GROUP_PRESSURE, GROUP_MAG, GROUP_FIX, GROUP_SOLID, GROUP_ACCEL_AXIS, GROUP_MAG_AXIS = range(7)
+GROUP_NAMES = ("accelerometer", "pressure", "magnetometer", "position_fix", "solid_constraint",
+               "accelerometer_spin_axis", "magnetometer_spin_axis")
+GROUP_DOF = (3, 1, 3, 3, 1, 1, 1)
+N_GROUPS = 7
 
 # forward-difference steps: position (m), velocity (m/s), attitude (rad), rate (rad/s)
 _STEP_P, _STEP_V, _STEP_TH, _STEP_W = 1e-4, 1e-5, 1e-6, 1e-6
@@ -532,6 +534,37 @@ def _process_noise(par, impact, dt, nom, Qd):
 
 
 @njit(cache=True)
+def _accel_mean_variance(par, averaged, n, f_norm2):
+    """Variance of an epoch's mean specific force per axis: white noise over the ``averaged``
+    span, quantisation over ``n`` samples, the calibration floor, and the scale-factor and
+    misalignment residuals, proportional to the specific force itself (``f_norm2`` = |f|^2)."""
+    return (par[PAR_ACC_N2] / (2.0 * averaged) + par[PAR_ACC_LSB_VAR] / n + par[PAR_ACC_FLOOR_VAR]
+            + par[PAR_ACC_GAIN_VAR] * f_norm2)
+
+
+@njit(cache=True)
+def _mag_mean_variance(par, averaged, n):
+    """Variance of an epoch's mean magnetic field per axis (noise, quantisation, floor)."""
+    return par[PAR_M_N2] / (2.0 * averaged) + par[PAR_M_LSB_VAR] / n + par[PAR_M_FLOOR_VAR]
+
+
+@njit(cache=True)
+def _field_in_body(Q, earth_field, nom, c):
+    """Axis ``c`` of the magnetometer's model reading ``Q e_m + b_m``."""
+    return Q[c, 0] * earth_field[0] + Q[c, 1] * earth_field[1] + Q[c, 2] * earth_field[2] + nom[N_BM + c]
+
+
+@njit(cache=True)
+def _tangential(omega_end, omega_start, span, lever, out):
+    """The lever arm's ``w' x r`` with ``w'`` the epoch's mean rate change (the per-sample
+    specific force carries ``w x (w x r)``)."""
+    wdot = (omega_end - omega_start) / span
+    out[0] = wdot[1] * lever[2] - wdot[2] * lever[1]
+    out[1] = wdot[2] * lever[0] - wdot[0] * lever[2]
+    out[2] = wdot[0] * lever[1] - wdot[1] * lever[0]
+
+
+@njit(cache=True)
 def run_filter(time, accel, gyro, pressure, mag, valid_acc, valid_p, valid_m, spin_axis_acc, spin_axis_mag, impact,
                rate_var, force_var,
                s0, epoch_samples, n_epochs, jacobian_samples, nom0, P0, body, field, par,
@@ -581,6 +614,7 @@ def run_filter(time, accel, gyro, pressure, mag, valid_acc, valid_p, valid_m, sp
     f_pred = np.empty(3)
     acc_meas = np.zeros(3)
     acc_pred = np.zeros(3)
+    tangential = np.empty(3)
     axial_meas = np.zeros(3)
     axial_pred = np.zeros(3)
     axial_norm2 = np.zeros(3)
@@ -663,15 +697,15 @@ def run_filter(time, accel, gyro, pressure, mag, valid_acc, valid_p, valid_m, sp
                 if status == STATUS_OK:
                     n_ok += 1
                 # predictions for the measurements of sample i (Heun's first stage state)
-                if valid_acc[i]:
+                if valid_acc[i] or spin_axis_acc[i] >= 0:
                     specific_force(nom, omega_a, udot1, lever_a, gravity, f_pred)
+                if valid_acc[i]:
                     for c in range(3):
                         acc_meas[c] += accel[i, c]
                         acc_pred[c] += f_pred[c]
                     n_acc += 1
                 elif spin_axis_acc[i] >= 0:
                     a = spin_axis_acc[i]
-                    specific_force(nom, omega_a, udot1, lever_a, gravity, f_pred)
                     axial_meas[a] += accel[i, a]
                     axial_pred[a] += f_pred[a]
                     axial_norm2[a] += accel[i, 0] ** 2 + accel[i, 1] ** 2 + accel[i, 2] ** 2
@@ -687,15 +721,13 @@ def run_filter(time, accel, gyro, pressure, mag, valid_acc, valid_p, valid_m, sp
                     Q = rotation_matrix(nom[N_E:N_E + 4])
                     for c in range(3):
                         mag_meas[c] += mag[i, c]
-                        mag_pred[c] += (Q[c, 0] * earth_field[0] + Q[c, 1] * earth_field[1]
-                                        + Q[c, 2] * earth_field[2] + nom[N_BM + c])
+                        mag_pred[c] += _field_in_body(Q, earth_field, nom, c)
                     n_m += 1
                 elif use_mag and spin_axis_mag[i] >= 0:
                     a = spin_axis_mag[i]
                     Q = rotation_matrix(nom[N_E:N_E + 4])
                     mag_axial_meas[a] += mag[i, a]
-                    mag_axial_pred[a] += (Q[a, 0] * earth_field[0] + Q[a, 1] * earth_field[1]
-                                          + Q[a, 2] * earth_field[2] + nom[N_BM + a])
+                    mag_axial_pred[a] += _field_in_body(Q, earth_field, nom, a)
                     n_mag_axial[a] += 1.0
                 # Heun step of position and of the inertial velocity, taken to the body axes of the
                 # exact rotation step: integrating the body velocity's -w x v with Heun at a
@@ -747,19 +779,13 @@ def run_filter(time, accel, gyro, pressure, mag, valid_acc, valid_p, valid_m, sp
         if n_acc >= minimum and n_acc > 0:
             corrected_rate(gyro[i_start], nom, omega_b)
             span = time[i_end] - time[i_start]
-            wdot = (omega_a - omega_b) / span
-            tangential = np.empty(3)
-            tangential[0] = wdot[1] * lever_a[2] - wdot[2] * lever_a[1]
-            tangential[1] = wdot[2] * lever_a[0] - wdot[0] * lever_a[2]
-            tangential[2] = wdot[0] * lever_a[1] - wdot[1] * lever_a[0]
+            _tangential(omega_a, omega_b, span, lever_a, tangential)
             accel_jacobian(Jh, omega_a, nom, H3)
             averaged = n_acc * span / epoch_samples
-            # scale-factor and misalignment residuals are proportional to the specific force itself
             f_norm2 = 0.0
             for c in range(3):
                 f_norm2 += (acc_meas[c] / n_acc) ** 2
-            variance = (par[PAR_ACC_N2] / (2.0 * averaged) + par[PAR_ACC_LSB_VAR] / n_acc + par[PAR_ACC_FLOOR_VAR]
-                        + par[PAR_ACC_GAIN_VAR] * f_norm2)
+            variance = _accel_mean_variance(par, averaged, n_acc, f_norm2)
             for r in range(3):
                 for c in range(3):
                     R3[r, c] = 0.0
@@ -772,21 +798,19 @@ def run_filter(time, accel, gyro, pressure, mag, valid_acc, valid_p, valid_m, sp
             nis[k + 1, GROUP_ACCEL] = value
         for a in range(3):
             if n_axial[a] >= minimum and n_axial[a] > 0:
-                # the spin axis alone; its lever arm's tangential term from the epoch's rate change
+                # the spin axis alone (the same measurement model, one row)
                 corrected_rate(gyro[i_start], nom, omega_b)
                 span = time[i_end] - time[i_start]
-                b, c = (a + 1) % 3, (a + 2) % 3
-                tangential_a = ((omega_a[b] - omega_b[b]) * lever_a[c] - (omega_a[c] - omega_b[c]) * lever_a[b]) / span
+                _tangential(omega_a, omega_b, span, lever_a, tangential)
                 accel_jacobian(Jh, omega_a, nom, H3)
                 for j in range(NX):
                     H1[0, j] = H3[a, j]
                 averaged = n_axial[a] * span / epoch_samples
-                R1[0, 0] = (par[PAR_ACC_N2] / (2.0 * averaged) + par[PAR_ACC_LSB_VAR] / n_axial[a]
-                            + par[PAR_ACC_FLOOR_VAR] + par[PAR_ACC_GAIN_VAR] * axial_norm2[a] / n_axial[a])
-                y1[0] = axial_meas[a] / n_axial[a] - (axial_pred[a] / n_axial[a] + tangential_a) - (H1 @ dx)[0]
+                R1[0, 0] = _accel_mean_variance(par, averaged, n_axial[a], axial_norm2[a] / n_axial[a])
+                y1[0] = axial_meas[a] / n_axial[a] - (axial_pred[a] / n_axial[a] + tangential[a]) - (H1 @ dx)[0]
                 ok, value = joseph_update(dx, P, y1, H1, R1, par[PAR_GATE_1])
-                accepted[k + 1, GROUP_ACCEL] = 1 if ok else 0
-                nis[k + 1, GROUP_ACCEL] = value
+                accepted[k + 1, GROUP_ACCEL_AXIS] = 1 if ok else 0
+                nis[k + 1, GROUP_ACCEL_AXIS] = value
         # pressure
         if n_p >= minimum and n_p > 0:
             span = time[i_end] - time[i_start]
@@ -810,7 +834,7 @@ def run_filter(time, accel, gyro, pressure, mag, valid_acc, valid_p, valid_m, sp
             span = time[i_end] - time[i_start]
             magnetometer_jacobian(nom, earth_field, H3)
             averaged = n_m * span / epoch_samples
-            variance = par[PAR_M_N2] / (2.0 * averaged) + par[PAR_M_LSB_VAR] / n_m + par[PAR_M_FLOOR_VAR]
+            variance = _mag_mean_variance(par, averaged, n_m)
             for r in range(3):
                 for c in range(3):
                     R3[r, c] = 0.0
@@ -828,11 +852,11 @@ def run_filter(time, accel, gyro, pressure, mag, valid_acc, valid_p, valid_m, sp
                 for j in range(NX):
                     H1[0, j] = H3[a, j]
                 averaged = n_mag_axial[a] * span / epoch_samples
-                R1[0, 0] = par[PAR_M_N2] / (2.0 * averaged) + par[PAR_M_LSB_VAR] / n_mag_axial[a] + par[PAR_M_FLOOR_VAR]
+                R1[0, 0] = _mag_mean_variance(par, averaged, n_mag_axial[a])
                 y1[0] = mag_axial_meas[a] / n_mag_axial[a] - mag_axial_pred[a] / n_mag_axial[a] - (H1 @ dx)[0]
                 ok, value = joseph_update(dx, P, y1, H1, R1, par[PAR_GATE_1])
-                accepted[k + 1, GROUP_MAG] = 1 if ok else 0
-                nis[k + 1, GROUP_MAG] = value
+                accepted[k + 1, GROUP_MAG_AXIS] = 1 if ok else 0
+                nis[k + 1, GROUP_MAG_AXIS] = value
         # position fixes at this epoch
         while fix_next < fix_epoch.shape[0] and fix_epoch[fix_next] == k + 1:
             for r in range(3):

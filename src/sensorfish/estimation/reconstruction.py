@@ -429,9 +429,9 @@ def reconstruct(recording, field, release, *, body=None, fluid=None, settings: F
     filled = filled_axes.any(axis=1)
     rate_var = np.where(unknown_rate, settings.clipped_rate_sd**2, np.where(filled, settings.filled_rate_sd**2, 0.0))
     # the magnetometer was read for the rate; spinning faster than the sensor filters pass
-    # faithfully, neither it nor the accelerometer is compared with the per-sample model
-    # their spin axis still is (run_filter's spin_axis), where every rate is known: the lever
-    # arm's centripetal term needs the transverse rates a strike's impulse clips
+    # faithfully, neither it nor the accelerometer is compared with the per-sample model, except
+    # their spin axis (run_filter's spin_axis_*) where every rate is known: the lever arm's
+    # centripetal term needs the transverse rates a strike's impulse clips
     axis = np.where(filled & ~unknown_rate, np.argmax(filled_axes, axis=1), -1).astype(np.int64)
     spin_axis_acc = np.where(valid_acc, axis, -1)
     spin_axis_mag = np.where(valid_m, axis, -1)
@@ -515,8 +515,7 @@ def reconstruct(recording, field, release, *, body=None, fluid=None, settings: F
         """The filter over epochs k_start .. k_start + n into ``arrays`` (indexed from k_start)."""
         return nav.run_filter(
             t_field, accel, gyro_filled, pressure, mag, valid_acc, valid_p, valid_m, axial_acc, axial_mag,
-            impact, rate_var,
-            force_var,
+            impact, rate_var, force_var,
             s0 + k_start * M, M, n, settings.jacobian_samples, nom_start, P_start, model, field, par,
             inst.lever_a, inst.lever_p, earth, fix_epoch - k_start, fix_position, fix_variance,
             arrays["nom_prior"], arrays["nom_post"], arrays["P_prior"], arrays["P_post"], arrays["Phi"],
@@ -903,10 +902,11 @@ def _diagnostics(settings, times, out, completed, n_epochs, impact_intervals, re
         used = accepted[:, g] == 1
         summary_nis[name] = float(np.mean(nis[used, g]) / nav.GROUP_DOF[g]) if used.any() else float("nan")
     # divergence: sustained large innovations or rejections of the specific force, the
-    # measurement every epoch has
-    g = nav.GROUP_ACCEL
-    ratio = nis[:, g] / nav.GROUP_DOF[g]
-    rejected = np.where(accepted[:, g] >= 0, (accepted[:, g] == 0).astype(float), np.nan)
+    # measurement every epoch has (its spin axis alone while the gyro's spin is read from the field)
+    g = np.where(accepted[:, nav.GROUP_ACCEL] >= 0, nav.GROUP_ACCEL, nav.GROUP_ACCEL_AXIS)
+    rows = np.arange(accepted.shape[0])
+    ratio = nis[rows, g] / np.asarray(nav.GROUP_DOF)[g]
+    rejected = np.where(accepted[rows, g] >= 0, (accepted[rows, g] == 0).astype(float), np.nan)
     in_impact = np.zeros(times.shape[0], dtype=bool)
     for a, b in impact_intervals:
         in_impact |= (times >= a - settings.impact_padding_s) & (times <= b + settings.impact_padding_s)

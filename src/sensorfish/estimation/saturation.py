@@ -116,10 +116,11 @@ def fill_clipped_rates(time_s, gyro, clipped, reference, bandwidth_hz, order, fi
             rho2 = np.abs(z_true) ** 2
             w = rates[lo:hi]
             if gyro_bandwidth_hz > 0.0:
-                tumble = (w[:, b] + 1j * w[:, c]) / lowpass_response(spin_hz, gyro_bandwidth_hz, order, filter_rate_hz)
                 inside = slice(start - lo, stop - lo)
-                w[inside, b] = tumble[inside].real
-                w[inside, c] = tumble[inside].imag
+                tumble = (w[inside, b] + 1j * w[inside, c]) / lowpass_response(spin_hz[inside], gyro_bandwidth_hz,
+                                                                               order, filter_rate_hz)
+                w[inside, b] = tumble.real
+                w[inside, c] = tumble.imag
             coupling = window[:, a] * (w[:, b] * z_true.real + w[:, c] * z_true.imag) / rho2
             w_a = -np.gradient(theta, t) + coupling
             rates[start:stop, a] = w_a[start - lo:stop - lo]
