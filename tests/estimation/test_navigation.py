@@ -101,7 +101,8 @@ def run_open_loop(field, nom0, gyro_rate, n_samples, jacobian_samples):
            np.zeros((E + 1, nav.N_GROUPS)), np.zeros((E + 1, nav.N_GROUPS), dtype=np.int8), np.zeros(E + 1), np.zeros((E + 1, 3))]
     done = nav.run_filter(time, zeros3, gyro, np.zeros(n_samples + 1), zeros3, none, none, none,
                           np.full(n_samples + 1, -1, dtype=np.int64), np.full(n_samples + 1, -1, dtype=np.int64), none,
-                          np.zeros(n_samples + 1), np.zeros(n_samples + 1), 0,
+                          np.zeros(n_samples + 1), np.zeros(n_samples + 1), np.zeros((n_samples + 1, 3)),
+                          np.zeros(n_samples + 1), 0,
                           n_samples, E, jacobian_samples, nom0, np.eye(nav.NX), model, field, par,
                           np.array([0.012, 0.0, 0.0]), np.array([0.045, 0.0, 0.0]), np.zeros(3),
                           np.zeros(0, dtype=np.int64), np.zeros((0, 3)), np.zeros(0), *out)

@@ -566,7 +566,7 @@ def _tangential(omega_end, omega_start, span, lever, out):
 
 @njit(cache=True)
 def run_filter(time, accel, gyro, pressure, mag, valid_acc, valid_p, valid_m, spin_axis_acc, spin_axis_mag, impact,
-               rate_var, force_var,
+               rate_var, force_var, impulse_dv, impulse_var,
                s0, epoch_samples, n_epochs, jacobian_samples, nom0, P0, body, field, par,
                lever_a, lever_p, earth_field, fix_epoch, fix_position, fix_variance,
                nom_prior, nom_post, P_prior, P_post, Phi, corrections, nis, accepted, model_ok, omega_out):
@@ -577,7 +577,9 @@ def run_filter(time, accel, gyro, pressure, mag, valid_acc, valid_p, valid_m, sp
     :mod:`sensorfish.estimation.saturation`); it enters the attitude error as a random
     walk, ``rate_var dt^2`` per sample; ``force_var[i]`` ((m/s^2)^2), the variance of the
     specific force beyond the accelerometer's full scale, enters the velocity error the same
-    way. ``spin_axis_acc[i]`` and ``spin_axis_mag[i]`` (-1: none) are the body axis of sample
+    way. ``impulse_dv[i]`` (m/s, inertial) is a velocity change put on the nominal state at the
+    start of sample ``i`` (a strike's impulse from the contact law, ``reconstruction.py``), with
+    the variance ``impulse_var[i]`` ((m/s)^2 per axis) added to the velocity error's. ``spin_axis_acc[i]`` and ``spin_axis_mag[i]`` (-1: none) are the body axis of sample
     ``i`` spinning past the gyro's range, where ``valid_acc`` / ``valid_m`` are False: only
     that axis of the accelerometer / magnetometer is compared with the model, as a scalar
     update. Both readings are invariant under the spin, so the sensors' anti-alias filters
@@ -678,7 +680,7 @@ def run_filter(time, accel, gyro, pressure, mag, valid_acc, valid_p, valid_m, sp
                 if impact[i]:
                     hit = True
                 extra += rate_var[i] * (time[i + 1] - time[i]) ** 2
-                extra_v += force_var[i] * (time[i + 1] - time[i]) ** 2
+                extra_v += force_var[i] * (time[i + 1] - time[i]) ** 2 + impulse_var[i]
             corrected_rate(gyro[j0], nom, omega_a)
             system_matrix(Jp, Ju, omega_a, nom, par[PAR_TAU_D], par[PAR_TAU_V], F, extra > 0.0)
             Phi_sub = transition(F, dt_block, omega_a, eye)
@@ -691,6 +693,11 @@ def run_filter(time, accel, gyro, pressure, mag, valid_acc, valid_p, valid_m, sp
             Phi_epoch = Phi_sub @ Phi_epoch
             for i in range(j0, j1):
                 dt = time[i + 1] - time[i]
+                if impulse_dv[i, 0] != 0.0 or impulse_dv[i, 1] != 0.0 or impulse_dv[i, 2] != 0.0:
+                    Q = rotation_matrix(nom[N_E:N_E + 4])
+                    kick = Q @ impulse_dv[i]
+                    for c in range(3):
+                        nom[N_V + c] += kick[c]
                 corrected_rate(gyro[i], nom, omega_a)
                 corrected_rate(gyro[i + 1], nom, omega_b)
                 status = model_rates(time[i], nom, omega_a, body, field, state13, deriv, flow, pdot1, udot1)

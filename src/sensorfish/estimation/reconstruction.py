@@ -10,6 +10,7 @@ documented in ``docs/reconstruction.md``.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time as _time
 from dataclasses import dataclass, field as dc_field
@@ -24,6 +25,8 @@ from ..physics.body import Fluid, body_model, sensor_fish
 from ..physics.kinematics import specific_force_into
 from ..physics.rotation import quaternion_from_matrix, rotation_matrix
 from ..sensors.instrument import load_profile
+from ..tracking.contact import body_probes
+from ..tracking.kernel import first_contact_impulse
 from ..sensors.recording import (FLAG_ACCEL_SATURATED, FLAG_DUPLICATE_TIME, FLAG_GYRO_SATURATED, FLAG_NAN,
                                  FLAG_NON_MONOTONIC, FLAG_PRESSURE_SATURATED)
 from . import navigation as nav
@@ -113,6 +116,14 @@ class FilterSettings:
     # re-alignment after an episode of lost attitude (_filter_with_realignment): measured over
     # up to realignment_window_epochs (at least realignment_min_epochs) after it, applied when
     # larger than realignment_min_turn_deg
+    # a detected strike's velocity change from the tracker's contact law at the filter's state
+    # (the accelerometer clips: the impulse was not measured); off where the field's solids are
+    # not the real ones
+    strike_impulses: bool = True
+    contact_restitution: float = 0.5  # the tracker's defaults ([contact] table)
+    contact_friction: float = 0.3
+    strike_impulse_sd: float = 0.3  # 1-sigma per axis, as a fraction of the predicted velocity change
+    strike_test_s: float = 0.1  # s after an impact over which the impulse hypotheses are compared
     realignment: bool = True
     realignment_window_epochs: int = 64
     realignment_min_epochs: int = 8
@@ -181,6 +192,7 @@ class Diagnostics:
     timings_s: dict = dc_field(default_factory=dict)
     realignments: list = dc_field(default_factory=list)
     still_gyro_bias: dict | None = None  # the gyro bias from a still period before release, if one was found
+    strike_impulses: list = dc_field(default_factory=list)  # one record per impact (_StrikeImpulses)
 
     @property
     def diverged(self) -> bool:
@@ -193,6 +205,7 @@ class Diagnostics:
             "model_available_fraction": self.model_available_fraction, "diverged": self.diverged,
             "divergence": self.divergence, "impact_intervals": self.impact_intervals, "timings_s": self.timings_s,
             "realignments": self.realignments, "still_gyro_bias": self.still_gyro_bias,
+            "strike_impulses": self.strike_impulses,
         }
 
 
@@ -511,15 +524,44 @@ def reconstruct(recording, field, release, *, body=None, fluid=None, settings: F
     out = _epoch_arrays(E)
     prepared = _time.perf_counter()
 
-    def run(k_start, n, nom_start, P_start, arrays):
-        """The filter over epochs k_start .. k_start + n into ``arrays`` (indexed from k_start)."""
+    impulse_dv, impulse_var = np.zeros((n_samples, 3)), np.zeros(n_samples)
+    strikes = _StrikeImpulses(settings, body, model, field, impact_intervals, epoch_time, t_field, field_time_offset,
+                              s0, M, impulse_dv, impulse_var)
+
+    def filter_pass(k_start, n, nom_start, P_start, arrays):
         return nav.run_filter(
             t_field, accel, gyro_filled, pressure, mag, valid_acc, valid_p, valid_m, axial_acc, axial_mag,
-            impact, rate_var, force_var,
+            impact, rate_var, force_var, impulse_dv, impulse_var,
             s0 + k_start * M, M, n, settings.jacobian_samples, nom_start, P_start, model, field, par,
             inst.lever_a, inst.lever_p, earth, fix_epoch - k_start, fix_position, fix_variance,
             arrays["nom_prior"], arrays["nom_post"], arrays["P_prior"], arrays["P_post"], arrays["Phi"],
             arrays["corrections"], arrays["nis"], arrays["accepted"], arrays["model_ok"], arrays["omega_out"])
+
+    def run(k_start, n, nom_start, P_start, arrays):
+        """The filter over epochs k_start .. k_start + n into ``arrays`` (indexed from k_start),
+        stopping before each strike whose impulse is still to be predicted (:class:`_StrikeImpulses`)."""
+        local, nom, P = 0, nom_start, P_start
+        for k_pre in strikes.pending(k_start, k_start + n):
+            m = k_pre - k_start - local
+            if m > 0:
+                done = _run_resumed(lambda kk, nn, a, b, v: filter_pass(k_start + kk, nn, a, b, v), arrays,
+                                    local, m, nom, P)
+                if done < m:
+                    return local + done
+                local += m
+                nom, P = arrays["nom_post"][local].copy(), arrays["P_post"][local].copy()
+
+            def trial(k, n_trial, nom=nom, P=P):
+                scratch = _epoch_arrays(n_trial)
+                done = filter_pass(k, n_trial, nom.copy(), P.copy(), scratch)
+                nis = np.minimum(scratch["nis"][1:done + 1], _StrikeImpulses.nis_cap)
+                return float(np.nansum(nis)) + _StrikeImpulses.nis_cap * (n_trial - done)
+
+            omega = np.empty(3)
+            nav.corrected_rate(gyro_filled[s0 + k_pre * M], nom, omega)
+            strikes.predict(k_pre, nom, omega, P, trial)
+        return local + _run_resumed(lambda kk, nn, a, b, v: filter_pass(k_start + kk, nn, a, b, v), arrays,
+                                    local, n - local, nom, P)
 
     def turn_for(kb, n_window, scratch):
         posts = scratch["nom_post"][[0, -1]]
@@ -575,8 +617,117 @@ def reconstruct(recording, field, release, *, body=None, fluid=None, settings: F
         "prepare": prepared - started, "filter": filtered_at - prepared, "smoother": smoothed_at - filtered_at,
         "baselines": done - smoothed_at,
     }, still)
+    diagnostics = dataclasses.replace(diagnostics, strike_impulses=strikes.predicted)
     return Reconstruction(smoothed=smoothed, filtered=filtered, strapdown=sd_track, model_only=mo_track,
                           model_only_status=mo_status, diagnostics=diagnostics, settings=settings)
+
+
+class _StrikeImpulses:
+    """The velocity change of each detected impact, predicted from the filter's state just before it.
+
+    A strike's impulse clips the accelerometer (field_data: 2400 g against 200 g) and its
+    velocity change, 3-15 m/s on the synthetic Kaplan strikes, relaxes to the flow's through
+    drag within ~0.1 s: unmeasured, it leaves the filter ~0.2 m behind. The contact law the
+    tracker resolves contacts with (restitution and Coulomb friction at the contact point,
+    added mass included; :mod:`sensorfish.tracking.contact`) predicts it from the state before
+    the strike: the filter's post at the last epoch before the impact interval (less
+    ``impact_padding_s``) is moved freely through the model until a probe of the body touches
+    a solid with a closing speed (:func:`sensorfish.tracking.kernel.first_contact_impulse`).
+
+    Which part of the body meets which face of a blade turns on millimetres, against the
+    centimetre the position is known to: from the filter's state the law gives the truth's
+    velocity change on about two thirds of the synthetic strikes and a wrong one on the rest.
+    So the prediction is a hypothesis test: the law is applied from the post and from the post
+    moved by one sigma along each position axis, and each distinct velocity change, and none,
+    is run through the filter over the impact and ``strike_test_s`` after it; the one whose
+    innovations are smallest (sum of NIS, each capped) is kept. All run with the same added
+    variance ``(strike_impulse_sd |dv|)^2`` per axis, so the filter's covariance is the same
+    for each and their NIS compare. The change is put on the nominal velocity at the contact's
+    sample; the impact's inflated process noise stays.
+    """
+
+    search_step_s = 2.5e-5  # a 40 m/s blade moves 1 mm in a step
+    nis_cap = 25.0  # one outlier epoch must not decide
+
+    def __init__(self, settings, body, model, field, intervals, epoch_time, t_field, field_time_offset, s0, M,
+                 dv_out, var_out):
+        self.settings, self.model, self.field = settings, model, field
+        self.epoch_time, self.t_field, self.offset, self.s0, self.M = epoch_time, t_field, field_time_offset, s0, M
+        self.dv_out, self.var_out = dv_out, var_out
+        self.intervals = {}
+        if settings.strike_impulses:
+            for t_start, t_end in intervals:
+                k_pre = int(np.searchsorted(epoch_time, t_start - settings.impact_padding_s, side="right")) - 1
+                if k_pre >= 0:
+                    lo, hi = self.intervals.get(k_pre, (t_start, t_end))
+                    self.intervals[k_pre] = (min(lo, t_start), max(hi, t_end))
+        self.probes = body_probes(body.shape, body.length, body.diameter) if self.intervals else None
+        self.done = set()
+        self.predicted = []
+
+    def pending(self, k_from, k_to):
+        """The epochs in [k_from, k_to) before an impact whose impulse is still to be predicted."""
+        return [k for k in sorted(self.intervals) if k_from <= k < k_to and k not in self.done]
+
+    def _contact(self, state, t0, t1):
+        dv, dnu = np.zeros(3), np.zeros(6)
+        t_contact = first_contact_impulse(self.model, self.field, self.probes, state, t0, t1, self.search_step_s,
+                                          self.settings.contact_restitution, self.settings.contact_friction, dnu, dv)
+        return t_contact, dv
+
+    def predict(self, k_pre, nom, omega, P, trial):
+        """Decide the impulse of the impact after epoch ``k_pre`` (post ``nom``, ``P``, rate ``omega``).
+
+        ``trial(k_pre, n)`` runs the filter over ``n`` epochs from ``k_pre`` with the impulse
+        arrays as they are and returns the capped NIS sum of its updates.
+        """
+        self.done.add(k_pre)
+        t_start, t_end = self.intervals[k_pre]
+        i0 = self.s0 + k_pre * self.M
+        t1 = t_end + self.offset + self.settings.impact_padding_s
+        state = np.concatenate([nom[nav.N_P:nav.N_P + 3], nom[nav.N_E:nav.N_E + 4], nom[nav.N_V:nav.N_V + 3], omega])
+        sigma = np.sqrt(np.maximum(np.diag(P)[nav.X_P:nav.X_P + 3], 0.0))
+        candidates = []
+        for axis, sign in [(0, 0.0)] + [(a, s) for a in range(3) for s in (-1.0, 1.0)]:
+            moved = state.copy()
+            moved[axis] += sign * sigma[axis]
+            t_contact, dv = self._contact(moved, self.t_field[i0], t1)
+            if np.isfinite(t_contact) and not any(np.allclose(dv, c[1], atol=0.05) for c in candidates):
+                candidates.append((t_contact, dv))
+        record = {"impact_start_s": t_start, "candidates": len(candidates), "applied": False}
+        if not candidates:
+            self.predicted.append(record)
+            return
+        variance = (self.settings.strike_impulse_sd * np.linalg.norm(candidates[0][1])) ** 2
+        n = int(np.searchsorted(self.epoch_time, t_end + self.settings.strike_test_s)) - k_pre
+        n = max(1, min(n, self.epoch_time.shape[0] - 1 - k_pre))
+        scores = []
+        for hypothesis in [None] + candidates:
+            samples = []
+            if hypothesis is not None:
+                i = min(int(np.searchsorted(self.t_field, hypothesis[0])), self.t_field.shape[0] - 2)
+                self.dv_out[i] += hypothesis[1]
+                samples.append(i)
+            i_none = min(int(np.searchsorted(self.t_field, candidates[0][0])), self.t_field.shape[0] - 2)
+            self.var_out[i_none] += variance
+            scores.append(trial(k_pre, n))
+            self.var_out[i_none] -= variance
+            for i in samples:
+                self.dv_out[i] -= hypothesis[1]
+        best = int(np.argmin(scores))
+        record.update(scores=[float(x) for x in scores], chosen=best)
+        if best == 0:
+            # none fits better: the impact keeps the variance the law's size implies
+            self.var_out[min(int(np.searchsorted(self.t_field, candidates[0][0])), self.t_field.shape[0] - 2)] += variance
+            self.predicted.append(record)
+            return
+        t_contact, dv = candidates[best - 1]
+        i = min(int(np.searchsorted(self.t_field, t_contact)), self.t_field.shape[0] - 2)
+        self.dv_out[i] += dv
+        self.var_out[i] += variance
+        record.update(applied=True, contact_time_s=float(t_contact - self.offset),
+                      velocity_change_m_s=[float(x) for x in dv])
+        self.predicted.append(record)
 
 
 def _clipped_gyro(recording, gyro, flags, use_mag, profile):

@@ -1041,3 +1041,54 @@ def _batch(body, field, states0, t0, rng, params, outlets, probes, summary, rows
 
 track_batch_parallel = njit(cache=True, parallel=True)(_batch)
 track_batch_serial = njit(cache=True, nogil=True)(_batch)
+
+
+@njit(cache=True)
+def first_contact_impulse(body, field, probes, state0, t0, t1, dt, restitution, friction, dnu, dv_inertial):
+    """The first closing contact of a body moving freely from ``state0`` (13) at ``t0``, and its impulse.
+
+    The state is advanced by explicit Euler steps of ``dt`` through the model's right-hand side
+    (no contact) until a probe touches a solid (``sdf <= radius``) with a closing speed; the
+    impulse there is the tracker's own (:func:`contact.contact_impulse` at the contact point
+    and normal the tracker uses); the generalised velocity change it gives is written to ``dnu``
+    (6, body axes at the contact) and that of the body's origin to ``dv_inertial`` (3, inertial axes).
+    For a few tens of milliseconds before a detected strike Euler's error is far below the
+    centimetres to which the state is known. Returns the contact time, or NaN if none before ``t1``.
+    """
+    state = state0.copy()
+    deriv = np.empty(STATE_SIZE)
+    flow = np.empty(FLOW_SIZE)
+    work = np.empty(RHS_SCRATCH)
+    solid = np.empty(SOLID_SIZE)
+    centre = np.empty(3)
+    Q = np.empty((3, 3))
+    point_b = np.empty(3)
+    v_rel_b = np.empty(3)
+    normal_b = np.empty(3)
+    J = np.empty(3)
+    unused = np.zeros(3)
+    t = t0
+    while t < t1:
+        rotation_matrix_into(state[3:7], Q)
+        best = -1
+        best_gap = np.inf
+        for j in range(probes.shape[0]):
+            status, gap = _probe_sample(field, state, Q, probes[j], t, solid, centre)
+            if status == STATUS_OK and gap < best_gap:
+                best_gap = gap
+                best = j
+        if best >= 0 and best_gap <= 0.0:
+            _probe_sample(field, state, Q, probes[best], t, solid, centre)
+            vn = _contact_point_velocity(state, Q, probes[best], solid, False, unused, point_b, v_rel_b, normal_b)
+            if vn < 0.0:
+                contact_impulse(body.inverse_mass, point_b, normal_b, v_rel_b, restitution, friction, dnu, J)
+                for i in range(3):
+                    dv_inertial[i] = Q[0, i] * dnu[0] + Q[1, i] * dnu[1] + Q[2, i] * dnu[2]
+                return t
+        if rigid_body_rhs_into(t, state, body, field, deriv, flow, work) != STATUS_OK:
+            return np.nan
+        for i in range(STATE_SIZE):
+            state[i] += dt * deriv[i]
+        normalise_quaternion(state)
+        t += dt
+    return np.nan
