@@ -553,9 +553,8 @@ def reconstruct(recording, field, release, *, body=None, fluid=None, settings: F
 
             def trial(k, n_trial, nom=nom, P=P):
                 scratch = _epoch_arrays(n_trial)
-                done = filter_pass(k, n_trial, nom.copy(), P.copy(), scratch)
-                nis = np.minimum(scratch["nis"][1:done + 1], _StrikeImpulses.nis_cap)
-                return float(np.nansum(nis)) + _StrikeImpulses.nis_cap * (n_trial - done)
+                filter_pass(k, n_trial, nom.copy(), P.copy(), scratch)
+                return scratch["nis"][1:]
 
             omega = np.empty(3)
             nav.corrected_rate(gyro_filled[s0 + k_pre * M], nom, omega)
@@ -640,7 +639,8 @@ class _StrikeImpulses:
     So the prediction is a hypothesis test: the law is applied from the post and from the post
     moved by one sigma along each position axis, and each distinct velocity change, and none,
     is run through the filter over the impact and ``strike_test_s`` after it; the one whose
-    innovations are smallest (sum of NIS, each capped) is kept. All run with the same added
+    innovations are smallest (sum of NIS, each capped; a specific force or pressure another
+    hypothesis compared and this one could not counts as capped) is kept. All run with the same added
     variance ``(strike_impulse_sd |dv|)^2`` per axis, so the filter's covariance is the same
     for each and their NIS compare. The change is put on the nominal velocity at the contact's
     sample; the impact's inflated process noise stays.
@@ -679,7 +679,7 @@ class _StrikeImpulses:
         """Decide the impulse of the impact after epoch ``k_pre`` (post ``nom``, ``P``, rate ``omega``).
 
         ``trial(k_pre, n)`` runs the filter over ``n`` epochs from ``k_pre`` with the impulse
-        arrays as they are and returns the capped NIS sum of its updates.
+        arrays as they are and returns the NIS of its updates (n x groups, NaN: none).
         """
         self.done.add(k_pre)
         t_start, t_end = self.intervals[k_pre]
@@ -714,6 +714,13 @@ class _StrikeImpulses:
             self.var_out[i_none] -= variance
             for i in samples:
                 self.dv_out[i] -= hypothesis[1]
+        # a measurement one hypothesis has and another lacks (the estimate left the field, so
+        # the model's force or the field's pressure was not compared) counts as a capped outlier:
+        # otherwise leaving the field would be the way to the smallest innovations
+        compared = np.any([np.isfinite(nis) for nis in scores], axis=0)
+        compared[:, [g for g in range(nav.N_GROUPS) if g not in (nav.GROUP_ACCEL, nav.GROUP_PRESSURE)]] = False
+        scores = [float(np.where(compared, np.nan_to_num(nis, nan=self.nis_cap),
+                                 np.nan_to_num(nis, nan=0.0)).clip(max=self.nis_cap).sum()) for nis in scores]
         best = int(np.argmin(scores))
         record.update(scores=[float(x) for x in scores], chosen=best)
         if best == 0:
