@@ -1236,10 +1236,11 @@ diagnosis):
   under-confident (99.0 % inside 2 sigma, round 7). Through saturating blade strikes the attitude
   now comes back after the strike (re-alignment about the Earth's field, a solid constraint and
   the spin axis's readings through the spin: 8-33 deg, was 22-134 deg; 63-88 % inside 2 sigma;
-  median 12 deg over 37 strike passages, `bench_reconstruct.py --strikes 60`), the position does
-  not (0.37-2.9 m; median 0.50 m): the
-  velocity change lost in the clipped accelerometer samples leaves a horizontal offset that
-  nothing after the strike observes without a recovery fix.
+  median 10 deg over 37 strike passages, `bench_reconstruct.py --strikes 60`), and the velocity
+  change lost in the clipped accelerometer samples is now predicted from the tracker's contact law
+  and chosen by a hypothesis test on the filter's innovations (round 9), but the position still
+  misses 0.25 m on most strike passages (0.04-1.0 m on the bundled ones; median 0.39 m over the
+  37 and 0.46 m over 53 held-out passages, was 0.50 / 0.60 m).
 * **Event detection on the synthetic deployments** (`RESULTS.md`, `score_field_data.py`): the
   precision/recall and timing targets are met (strike, scrape, shear, nadir 1.00/1.00; strike peak
   time <= 1.95 ms), with two caveats: the truth's "resolvable" rule applies the detector's own
