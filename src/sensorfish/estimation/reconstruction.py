@@ -26,7 +26,7 @@ from ..physics.kinematics import specific_force_into
 from ..physics.rotation import quaternion_from_matrix, rotation_matrix
 from ..sensors.instrument import load_profile
 from ..tracking.contact import body_probes
-from ..tracking.kernel import first_contact_impulse
+from ..tracking.kernel import contact_impulses
 from ..sensors.recording import (FLAG_ACCEL_SATURATED, FLAG_DUPLICATE_TIME, FLAG_GYRO_SATURATED, FLAG_NAN,
                                  FLAG_NON_MONOTONIC, FLAG_PRESSURE_SATURATED)
 from . import navigation as nav
@@ -656,11 +656,20 @@ class _StrikeImpulses:
         self.dv_out, self.var_out = dv_out, var_out
         self.intervals = {}
         if settings.strike_impulses:
-            for t_start, t_end in intervals:
+            # an impact that starts inside the padded span of the one before (a scrape after its
+            # strike, a second blow of the same blade) is part of its episode: the law follows the
+            # episode's contacts from one state, and searching again from before the first would
+            # find that contact twice
+            episodes = []
+            for t_start, t_end in sorted(intervals):
+                if episodes and t_start - settings.impact_padding_s <= episodes[-1][1] + settings.impact_padding_s:
+                    episodes[-1][1] = max(episodes[-1][1], t_end)
+                else:
+                    episodes.append([t_start, t_end])
+            for t_start, t_end in episodes:
                 k_pre = int(np.searchsorted(epoch_time, t_start - settings.impact_padding_s, side="right")) - 1
-                if k_pre >= 0:
-                    lo, hi = self.intervals.get(k_pre, (t_start, t_end))
-                    self.intervals[k_pre] = (min(lo, t_start), max(hi, t_end))
+                if k_pre >= 0 and k_pre not in self.intervals:
+                    self.intervals[k_pre] = (t_start, t_end)
         self.probes = body_probes(body.shape, body.length, body.diameter) if self.intervals else None
         self.done = set()
         self.predicted = []
@@ -669,14 +678,16 @@ class _StrikeImpulses:
         """The epochs in [k_from, k_to) before an impact whose impulse is still to be predicted."""
         return [k for k in sorted(self.intervals) if k_from <= k < k_to and k not in self.done]
 
-    def _contact(self, state, t0, t1):
-        dv, dnu = np.zeros(3), np.zeros(6)
-        t_contact = first_contact_impulse(self.model, self.field, self.probes, state, t0, t1, self.search_step_s,
-                                          self.settings.contact_restitution, self.settings.contact_friction, dnu, dv)
-        return t_contact, dv
+    def _contacts(self, state, i0, i1):
+        """(first contact time, velocity changes per sample of [i0, i1)) from ``state`` at sample i0."""
+        dv = np.zeros((i1 - i0, 3))
+        first = contact_impulses(self.model, self.field, self.probes, state, self.t_field[i0], self.t_field[i1 - 1],
+                                 self.search_step_s, self.settings.contact_restitution,
+                                 self.settings.contact_friction, self.t_field[i0:i1], dv)
+        return first, dv
 
     def predict(self, k_pre, nom, omega, P, trial):
-        """Decide the impulse of the impact after epoch ``k_pre`` (post ``nom``, ``P``, rate ``omega``).
+        """Decide the impulses of the impact episode after epoch ``k_pre`` (post ``nom``, ``P``, rate ``omega``).
 
         ``trial(k_pre, n)`` runs the filter over ``n`` epochs from ``k_pre`` with the impulse
         arrays as they are and returns the NIS of its updates (n x groups, NaN: none).
@@ -684,36 +695,33 @@ class _StrikeImpulses:
         self.done.add(k_pre)
         t_start, t_end = self.intervals[k_pre]
         i0 = self.s0 + k_pre * self.M
-        t1 = t_end + self.offset + self.settings.impact_padding_s
+        i1 = min(int(np.searchsorted(self.t_field, t_end + self.offset + self.settings.impact_padding_s)) + 1,
+                 self.t_field.shape[0] - 1)
         state = np.concatenate([nom[nav.N_P:nav.N_P + 3], nom[nav.N_E:nav.N_E + 4], nom[nav.N_V:nav.N_V + 3], omega])
         sigma = np.sqrt(np.maximum(np.diag(P)[nav.X_P:nav.X_P + 3], 0.0))
         candidates = []
         for axis, sign in [(0, 0.0)] + [(a, s) for a in range(3) for s in (-1.0, 1.0)]:
             moved = state.copy()
             moved[axis] += sign * sigma[axis]
-            t_contact, dv = self._contact(moved, self.t_field[i0], t1)
-            if np.isfinite(t_contact) and not any(np.allclose(dv, c[1], atol=0.05) for c in candidates):
-                candidates.append((t_contact, dv))
+            first, dv = self._contacts(moved, i0, i1)
+            if np.isfinite(first) and not any(np.allclose(dv, c[1], atol=0.05) for c in candidates):
+                candidates.append((first, dv))
         record = {"impact_start_s": t_start, "candidates": len(candidates), "applied": False}
         if not candidates:
             self.predicted.append(record)
             return
-        variance = (self.settings.strike_impulse_sd * np.linalg.norm(candidates[0][1])) ** 2
+        # the same added variance for every hypothesis (that of the law from the post itself)
+        variance = (self.settings.strike_impulse_sd * np.linalg.norm(candidates[0][1], axis=1)) ** 2
         n = int(np.searchsorted(self.epoch_time, t_end + self.settings.strike_test_s)) - k_pre
         n = max(1, min(n, self.epoch_time.shape[0] - 1 - k_pre))
+        self.var_out[i0:i1] += variance
         scores = []
         for hypothesis in [None] + candidates:
-            samples = []
             if hypothesis is not None:
-                i = min(int(np.searchsorted(self.t_field, hypothesis[0])), self.t_field.shape[0] - 2)
-                self.dv_out[i] += hypothesis[1]
-                samples.append(i)
-            i_none = min(int(np.searchsorted(self.t_field, candidates[0][0])), self.t_field.shape[0] - 2)
-            self.var_out[i_none] += variance
+                self.dv_out[i0:i1] += hypothesis[1]
             scores.append(trial(k_pre, n))
-            self.var_out[i_none] -= variance
-            for i in samples:
-                self.dv_out[i] -= hypothesis[1]
+            if hypothesis is not None:
+                self.dv_out[i0:i1] -= hypothesis[1]
         # a measurement one hypothesis has and another lacks (the estimate left the field, so
         # the model's force or the field's pressure was not compared) counts as a capped outlier:
         # otherwise leaving the field would be the way to the smallest innovations
@@ -723,17 +731,11 @@ class _StrikeImpulses:
                                  np.nan_to_num(nis, nan=0.0)).clip(max=self.nis_cap).sum()) for nis in scores]
         best = int(np.argmin(scores))
         record.update(scores=[float(x) for x in scores], chosen=best)
-        if best == 0:
-            # none fits better: the impact keeps the variance the law's size implies
-            self.var_out[min(int(np.searchsorted(self.t_field, candidates[0][0])), self.t_field.shape[0] - 2)] += variance
-            self.predicted.append(record)
-            return
-        t_contact, dv = candidates[best - 1]
-        i = min(int(np.searchsorted(self.t_field, t_contact)), self.t_field.shape[0] - 2)
-        self.dv_out[i] += dv
-        self.var_out[i] += variance
-        record.update(applied=True, contact_time_s=float(t_contact - self.offset),
-                      velocity_change_m_s=[float(x) for x in dv])
+        if best > 0:
+            first, dv = candidates[best - 1]
+            self.dv_out[i0:i1] += dv
+            record.update(applied=True, contact_time_s=float(first - self.offset),
+                          velocity_change_m_s=[float(x) for x in dv.sum(axis=0)])
         self.predicted.append(record)
 
 

@@ -1044,16 +1044,18 @@ track_batch_serial = njit(cache=True, nogil=True)(_batch)
 
 
 @njit(cache=True)
-def first_contact_impulse(body, field, probes, state0, t0, t1, dt, restitution, friction, dnu, dv_inertial):
-    """The first closing contact of a body moving freely from ``state0`` (13) at ``t0``, and its impulse.
+def contact_impulses(body, field, probes, state0, t0, t1, dt, restitution, friction, times, dv_out):
+    """The contacts of a body moving from ``state0`` (13) at ``t0`` to ``t1``, and their impulses.
 
-    The state is advanced by explicit Euler steps of ``dt`` through the model's right-hand side
-    (no contact) until a probe touches a solid (``sdf <= radius``) with a closing speed; the
-    impulse there is the tracker's own (:func:`contact.contact_impulse` at the contact point
-    and normal the tracker uses); the generalised velocity change it gives is written to ``dnu``
-    (6, body axes at the contact) and that of the body's origin to ``dv_inertial`` (3, inertial axes).
-    For a few tens of milliseconds before a detected strike Euler's error is far below the
-    centimetres to which the state is known. Returns the contact time, or NaN if none before ``t1``.
+    The state is advanced by explicit Euler steps of ``dt`` through the model's right-hand side;
+    wherever a probe touches a solid (``sdf <= radius``) with a closing speed the tracker's own
+    impulse is applied (:func:`contact.contact_impulse` at the contact point and normal the
+    tracker uses) and a probe inside the solid is moved out along its normal, as in
+    :func:`track_particle`. Over the tens of milliseconds of a detected impact Euler's error is
+    far below the centimetres to which a filter's state is known. Each contact's velocity change
+    of the body's origin (inertial axes) is added to ``dv_out[i]`` (n x 3), ``i`` the first of
+    the increasing ``times`` at or after it (the last row if none), so that a sliding contact's
+    many small impulses fall where they act. Returns the first contact's time, or NaN if none.
     """
     state = state0.copy()
     deriv = np.empty(STATE_SIZE)
@@ -1066,7 +1068,10 @@ def first_contact_impulse(body, field, probes, state0, t0, t1, dt, restitution, 
     v_rel_b = np.empty(3)
     normal_b = np.empty(3)
     J = np.empty(3)
+    dnu = np.empty(6)
     unused = np.zeros(3)
+    first = np.nan
+    row = 0
     t = t0
     while t < t1:
         rotation_matrix_into(state[3:7], Q)
@@ -1082,13 +1087,20 @@ def first_contact_impulse(body, field, probes, state0, t0, t1, dt, restitution, 
             vn = _contact_point_velocity(state, Q, probes[best], solid, False, unused, point_b, v_rel_b, normal_b)
             if vn < 0.0:
                 contact_impulse(body.inverse_mass, point_b, normal_b, v_rel_b, restitution, friction, dnu, J)
+                if not np.isfinite(first):
+                    first = t
+                while row < times.shape[0] - 1 and times[row] < t:
+                    row += 1
                 for i in range(3):
-                    dv_inertial[i] = Q[0, i] * dnu[0] + Q[1, i] * dnu[1] + Q[2, i] * dnu[2]
-                return t
+                    dv_out[row, i] += Q[0, i] * dnu[0] + Q[1, i] * dnu[1] + Q[2, i] * dnu[2]
+                for i in range(6):
+                    state[7 + i] += dnu[i]
+            for i in range(3):
+                state[i] -= best_gap * solid[SOLID_NORMAL + i]
         if rigid_body_rhs_into(t, state, body, field, deriv, flow, work) != STATUS_OK:
-            return np.nan
+            return first
         for i in range(STATE_SIZE):
             state[i] += dt * deriv[i]
         normalise_quaternion(state)
         t += dt
-    return np.nan
+    return first
