@@ -161,14 +161,29 @@ def test_strike_passages_keep_their_attitude(name):
     assert metrics["within_2sigma_all"] > 0.55
 
 
+@pytest.mark.parametrize("name,bound,without", (("kaplan_strike", 0.1, 0.3), ("kaplan_strikes_saturated", 0.6, 2.0)))
+def test_the_strike_impulse_from_the_contact_law_keeps_the_position(name, bound, without):
+    """The strike's unmeasured velocity change predicted by the tracker's contact law and chosen
+    by the hypothesis test (reconstruction._StrikeImpulses). Smoothed position RMSE measured
+    0.042 / 0.317 m, and 0.365 / 2.93 m with the impulse left to the process noise."""
+    rec, truth, _ = _strike_passage(name)
+    assert any(p["applied"] for p in rec.diagnostics.strike_impulses)
+    s = rec.smoothed
+    assert accuracy(s.time_s, s.position, s.quaternion, s.velocity_inertial(), truth)["position_rmse_m"] < bound
+    plain, _, _ = _strike_passage(name, strike_impulses=False)
+    assert not plain.diagnostics.strike_impulses
+    s = plain.smoothed
+    assert accuracy(s.time_s, s.position, s.quaternion, s.velocity_inertial(), truth)["position_rmse_m"] > without
+
+
 @pytest.mark.parametrize("name", ("kaplan_strike", pytest.param("kaplan_strikes_saturated", marks=pytest.mark.xfail(
-    strict=True, reason="since the strike impulses (_StrikeImpulses) its five impacts' chosen velocity changes "
-    "leave the long axis 15 deg rms off through the spin (1.8 before); position 2.9 -> 1.0 m"))))
+    strict=True, reason="issue 6: since the strike impulses (_StrikeImpulses) the long axis is 9.4 deg rms off "
+    "through this passage's spin (1.8 before), while its position went from 2.93 to 0.32 m"))))
 def test_the_long_axis_is_held_through_the_spin(name):
     """While the gyro's long axis is clipped (1.7 s at up to 30 000 deg/s after the strike) the
     spin axis's accelerometer and magnetometer readings, which the spin does not turn, are
     compared with the model. The long axis's pointing error over the spin (from 0.2 s after
-    it starts): measured 2.7 and 1.8 degrees; 4.6 and 4.7 without them (and without the tumble
+    it starts): measured 2.7 and 1.8 degrees (2.3 and 9.4 since the strike impulses); 4.6 and 4.7 without them (and without the tumble
     read through the gyro's filter, saturation.py)."""
     rec, truth, _ = _strike_passage(name)
     # one update an epoch through most of the spin's ~100 epochs, counted in its own one-degree group
@@ -187,7 +202,9 @@ def test_the_long_axis_is_held_through_the_spin(name):
 
 def test_the_estimate_is_kept_out_of_the_solids():
     rec, _, field = _strike_passage("kaplan_wall_scrape")
-    free, _, _ = _strike_passage("kaplan_wall_scrape", solid_constraint_sd=0.0)
+    # the strike impulses (reconstruction._StrikeImpulses) now keep this passage's estimate nearly
+    # out of the wall on their own (2.4 cm in, unconstrained): the constraint is shown without them
+    free, _, _ = _strike_passage("kaplan_wall_scrape", solid_constraint_sd=0.0, strike_impulses=False)
     out = np.empty(SOLID_SIZE)
 
     def deepest(track):
