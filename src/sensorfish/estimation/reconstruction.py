@@ -622,28 +622,28 @@ def reconstruct(recording, field, release, *, body=None, fluid=None, settings: F
 
 
 class _StrikeImpulses:
-    """The velocity change of each detected impact, predicted from the filter's state just before it.
+    """The velocity changes of each detected impact episode, predicted from the filter's state before it.
 
     A strike's impulse clips the accelerometer (field_data: 2400 g against 200 g) and its
     velocity change, 3-15 m/s on the synthetic Kaplan strikes, relaxes to the flow's through
-    drag within ~0.1 s: unmeasured, it leaves the filter ~0.2 m behind. The contact law the
-    tracker resolves contacts with (restitution and Coulomb friction at the contact point,
-    added mass included; :mod:`sensorfish.tracking.contact`) predicts it from the state before
-    the strike: the filter's post at the last epoch before the impact interval (less
-    ``impact_padding_s``) is moved freely through the model until a probe of the body touches
-    a solid with a closing speed (:func:`sensorfish.tracking.kernel.first_contact_impulse`).
+    drag within ~0.1 s: unmeasured, it leaves the filter ~0.2 m behind; a blade sliding along the
+    probe then pushes it for another 0.1 s. The contact law the tracker resolves contacts with
+    (restitution and Coulomb friction at the contact point, added mass included;
+    :mod:`sensorfish.tracking.contact`) predicts both: impacts that overlap (within
+    ``impact_padding_s``) are one episode; the filter's post at the last epoch before it is
+    moved freely through the model to the episode's end, every closing contact on the way gets
+    the tracker's impulse (:func:`sensorfish.tracking.kernel.contact_impulses`), and each
+    velocity change goes on the nominal state at the sample where it acts.
 
     Which part of the body meets which face of a blade turns on millimetres, against the
-    centimetre the position is known to: from the filter's state the law gives the truth's
-    velocity change on about two thirds of the synthetic strikes and a wrong one on the rest.
-    So the prediction is a hypothesis test: the law is applied from the post and from the post
-    moved by one sigma along each position axis, and each distinct velocity change, and none,
-    is run through the filter over the impact and ``strike_test_s`` after it; the one whose
-    innovations are smallest (sum of NIS, each capped; a specific force or pressure another
-    hypothesis compared and this one could not counts as capped) is kept. All run with the same added
-    variance ``(strike_impulse_sd |dv|)^2`` per axis, so the filter's covariance is the same
-    for each and their NIS compare. The change is put on the nominal velocity at the contact's
-    sample; the impact's inflated process noise stays.
+    centimetre the position is known to. So the prediction is a hypothesis test: the law is run
+    from the post and from the post moved by one sigma along each position axis, and each
+    distinct result, and none, is run through the filter over the episode and ``strike_test_s``
+    after it; the one whose innovations are smallest (sum of NIS, each capped; a specific force
+    or pressure another hypothesis compared and this one could not counts as capped) is kept.
+    All run with the same added variance, ``strike_impulse_sd`` times each sample's change of
+    the law from the post, squared, per axis, so the filter's covariance is the same for each
+    and their NIS compare; the impact's inflated process noise stays.
     """
 
     search_step_s = 2.5e-5  # a 40 m/s blade moves 1 mm in a step
