@@ -1239,8 +1239,8 @@ diagnosis):
   median 10 deg over 37 strike passages, `bench_reconstruct.py --strikes 60`), and the velocity
   change lost in the clipped accelerometer samples is now predicted from the tracker's contact law
   and chosen by a hypothesis test on the filter's innovations (round 9), but the position still
-  misses 0.25 m on most strike passages (0.04-1.0 m on the bundled ones; median 0.39 m over the
-  37 and 0.46 m over 53 held-out passages, was 0.50 / 0.60 m).
+  misses 0.25 m on about half the strike passages (0.04-0.58 m on the bundled ones; median 0.26 m
+  over the 37 and 0.32 m over 53 held-out passages, was 0.50 / 0.60 m).
 * **Event detection on the synthetic deployments** (`RESULTS.md`, `score_field_data.py`): the
   precision/recall and timing targets are met (strike, scrape, shear, nadir 1.00/1.00; strike peak
   time <= 1.95 ms), with two caveats: the truth's "resolvable" rule applies the detector's own
