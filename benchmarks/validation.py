@@ -1235,7 +1235,7 @@ diagnosis):
   through its change along the path); `kaplan_clean` meets position and attitude but is
   under-confident (99.0 % inside 2 sigma, round 7). Through saturating blade strikes the attitude
   now comes back after the strike (re-alignment about the Earth's field, a solid constraint and
-  the spin axis's readings through the spin: 8-33 deg, was 22-134 deg; 63-88 % inside 2 sigma;
+  the spin axis's readings through the spin: 8-31 deg, was 22-134 deg; 64-99 % inside 2 sigma;
   median 10 deg over 37 strike passages, `bench_reconstruct.py --strikes 60`), and the velocity
   change lost in the clipped accelerometer samples is now predicted from the tracker's contact law
   and chosen by a hypothesis test on the filter's innovations (round 9), but the position still
