@@ -180,6 +180,19 @@ def test_cli_reports_bad_release_as_input_error(tmp_path, exact_deployment, caps
     assert "release point" in capsys.readouterr().err
 
 
+@pytest.mark.parametrize("flag,value,message", (("--restitution", "1.5", "contact_restitution"),
+                                                ("--friction", "-0.1", "contact_friction")))
+def test_cli_reports_bad_contact_coefficients(tmp_path, exact_deployment, capsys, flag, value, message):
+    recording = tmp_path / "rec.h5"
+    write_recording_hdf5(exact_deployment.recording, recording)
+    out = tmp_path / "o"
+    code = main(["reconstruct", str(recording), "--field", str(KAPLAN), "--release", *map(str, exact_deployment.release),
+                 flag, value, "--out", str(out)])
+    assert code == 2
+    assert message in capsys.readouterr().err
+    assert not out.exists() or not any(out.iterdir())
+
+
 def test_smoother_is_compared_with_a_stopped_baseline_over_the_span_it_covers():
     """metrics.json: the model-only run stops at the domain's edge; the ratio uses the same epochs."""
     from types import SimpleNamespace

@@ -36,6 +36,13 @@ def register(subparsers) -> None:
     p.add_argument("--epoch-samples", type=int, default=None, help="IMU samples per filter epoch")
     p.add_argument("--no-magnetometer", action="store_true", help="do not use the magnetometer")
     p.add_argument("--no-impacts", action="store_true", help="do not inflate process noise at detected events")
+    p.add_argument("--no-strike-impulses", action="store_true",
+                   help="do not predict strikes' velocity changes from the contact law (the field's solids are not "
+                        "the real ones)")
+    p.add_argument("--restitution", type=float, default=None,
+                   help="coefficient of restitution of the probe on the field's solids (default 0.5, the tracker's)")
+    p.add_argument("--friction", type=float, default=None,
+                   help="Coulomb friction coefficient of the probe on the field's solids (default 0.3)")
     p.add_argument("--truth", default=None, help="truth.csv (docs/reconstruction.md) for metrics.json")
     p.add_argument("--out", required=True, help="output directory")
     p.set_defaults(func=run_reconstruct)
@@ -56,6 +63,12 @@ def run_reconstruct(args) -> int:
     recording = read_recording(args.recording)
     field = field_from_file(args.field)
     options = {}
+    if args.no_strike_impulses:
+        options["strike_impulses"] = False
+    if args.restitution is not None:
+        options["contact_restitution"] = args.restitution
+    if args.friction is not None:
+        options["contact_friction"] = args.friction
     if args.epoch_samples is not None:
         options["epoch_samples"] = args.epoch_samples
         options["jacobian_samples"] = math.gcd(args.epoch_samples, 8)

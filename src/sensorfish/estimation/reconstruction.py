@@ -148,10 +148,13 @@ class FilterSettings:
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
                 raise InputError(f"filter setting {name} must be a positive number, got {value!r}")
         for name in ("accel_floor_sd", "accel_gain_error_sd", "clipped_accel_sd", "solid_constraint_sd",
-                     "realignment_min_turn_deg", "realignment_min_force", "still_period_s", "still_max_rate"):
+                     "realignment_min_turn_deg", "realignment_min_force", "still_period_s", "still_max_rate",
+                     "contact_friction", "strike_impulse_sd", "strike_test_s"):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
                 raise InputError(f"filter setting {name} must be a non-negative number, got {value!r}")
+        if not (isinstance(self.contact_restitution, (int, float)) and 0.0 <= self.contact_restitution <= 1.0):
+            raise InputError(f"filter setting contact_restitution must be in [0, 1], got {self.contact_restitution!r}")
         if not 0.0 < self.gate_probability <= 1.0:
             raise InputError(f"filter setting gate_probability must be in (0, 1], got {self.gate_probability}")
 
