@@ -543,12 +543,14 @@ def reconstruct(recording, field, release, *, body=None, fluid=None, settings: F
     def run(k_start, n, nom_start, P_start, arrays):
         """The filter over epochs k_start .. k_start + n into ``arrays`` (indexed from k_start),
         stopping before each strike whose impulse is still to be predicted (:class:`_StrikeImpulses`)."""
+        def from_start(k, n_epochs, nom_k, P_k, views):
+            return filter_pass(k_start + k, n_epochs, nom_k, P_k, views)
+
         local, nom, P = 0, nom_start, P_start
         for k_pre in strikes.pending(k_start, k_start + n):
             m = k_pre - k_start - local
             if m > 0:
-                done = _run_resumed(lambda kk, nn, a, b, v: filter_pass(k_start + kk, nn, a, b, v), arrays,
-                                    local, m, nom, P)
+                done = _run_resumed(from_start, arrays, local, m, nom, P)
                 if done < m:
                     return local + done
                 local += m
@@ -556,14 +558,13 @@ def reconstruct(recording, field, release, *, body=None, fluid=None, settings: F
 
             def trial(k, n_trial, nom=nom, P=P):
                 scratch = _epoch_arrays(n_trial)
-                filter_pass(k, n_trial, nom.copy(), P.copy(), scratch)
+                filter_pass(k, n_trial, nom, P, scratch)  # run_filter copies its starting state
                 return scratch["nis"][1:]
 
             omega = np.empty(3)
             nav.corrected_rate(gyro_filled[s0 + k_pre * M], nom, omega)
             strikes.predict(k_pre, nom, omega, P, trial)
-        return local + _run_resumed(lambda kk, nn, a, b, v: filter_pass(k_start + kk, nn, a, b, v), arrays,
-                                    local, n - local, nom, P)
+        return local + _run_resumed(from_start, arrays, local, n - local, nom, P)
 
     def turn_for(kb, n_window, scratch):
         posts = scratch["nom_post"][[0, -1]]
@@ -713,7 +714,8 @@ class _StrikeImpulses:
         if not candidates:
             self.predicted.append(record)
             return
-        # the same added variance for every hypothesis (that of the law from the post itself)
+        # the same added variance for every hypothesis: the first candidate's (the law from the post
+        # itself where that found a contact)
         variance = (self.settings.strike_impulse_sd * np.linalg.norm(candidates[0][1], axis=1)) ** 2
         n = int(np.searchsorted(self.epoch_time, t_end + self.settings.strike_test_s)) - k_pre
         n = max(1, min(n, self.epoch_time.shape[0] - 1 - k_pre))
