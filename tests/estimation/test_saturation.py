@@ -89,6 +89,24 @@ def test_spin_past_full_scale_is_recovered_from_the_magnetometer():
     assert abs(np.mean(rates[spinning, 0]) - 500.0) < 1.0
 
 
+def test_a_spin_whose_clip_is_broken_by_the_impulse_is_read_whole():
+    """A strike's impulse can drop the spin axis off full scale for a few samples just after
+    the spin starts (kaplan_strike releases 41 and 43: 1.7 s of spin at up to 280 rad/s). The
+    short run's widening reached into the long one, which was then left unread as if already
+    filled; clips closer than the widening are one run."""
+    time_s, gyro, mag, quats = spin_case()
+    def n_runs(clipped):
+        return len(np.flatnonzero(np.diff(clipped[:, 0].astype(int)) == 1))
+    unbroken = n_runs(clipped_axes(gyro, FULL_SCALE))
+    gap = np.flatnonzero(time_s > 0.11)[:4]
+    gyro[gap, 0] = 0.9 * FULL_SCALE
+    clipped = clipped_axes(gyro, FULL_SCALE)
+    assert n_runs(clipped) == unbroken + 1
+    rates, filled = fill_clipped_rates(time_s, gyro, clipped, mag, 100.0, ORDER, FS * OVERSAMPLE)
+    assert filled[clipped[:, 0], 0].all() and filled[gap, 0].all()
+    assert _final_attitude_error_deg(time_s, rates, quats) < 2.0
+
+
 def test_the_tumble_is_read_through_the_gyro_filter():
     """In body axes the tumble of a spinning probe turns at the spin rate, and the gyro's own
     anti-alias filter (256 Hz) turns it by ~45 degrees at 80 Hz: integrated as recorded, the

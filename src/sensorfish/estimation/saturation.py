@@ -35,7 +35,7 @@ field's spin frequency takes that out (to 3 degrees on the same samples).
 from __future__ import annotations
 
 import numpy as np
-from scipy import signal
+from scipy import ndimage, signal
 
 _CYCLIC = ((0, 1, 2), (1, 2, 0), (2, 0, 1))
 
@@ -79,7 +79,7 @@ def fill_clipped_rates(time_s, gyro, clipped, reference, bandwidth_hz, order, fi
     correction of the unclipped axes, module docstring). ``clipped`` is the (n x 3) mask of :func:`clipped_axes`. The spin
     frequency used for the filter correction is the measured angle's Savitzky-Golay
     derivative over ``smoothing`` samples. Each run is widened by ``pad`` samples on either
-    side (the gyro's filter transient) and read from ``margin`` samples either side. A run whose projection on the plane normal to
+    side (the gyro's filter transient; runs that then overlap are one) and read from ``margin`` samples either side. A run whose projection on the plane normal to
     the clipped axis is below ``min_projection`` of the field's magnitude (the field nearly
     along the spin axis: no angle to read) or has non-finite samples is left clipped.
     Returns ``(rates, filled)``: the rates (n x 3) and the (n x 3) mask of the axes replaced.
@@ -93,12 +93,15 @@ def fill_clipped_rates(time_s, gyro, clipped, reference, bandwidth_hz, order, fi
     # axes' planes, so their short clips (the impulse itself) cannot be read from it
     for a in np.argsort(-clipped.sum(axis=0), kind="stable"):
         a, b, c = _CYCLIC[a]
-        for start, stop in runs(clipped[:, a]):
+        # the gyro's own anti-alias filter lags the jump into and out of the clip: the unclipped
+        # samples next to it under-read the rate, so they are replaced too; clips closer than
+        # that are one run (a strike's impulse drops the spin axis off full scale for a few
+        # samples, and the spin's run must not be left unread because the impulse's widened
+        # run reached into it)
+        widened = ndimage.binary_dilation(clipped[:, a], np.ones(2 * pad + 1, dtype=bool)) if pad else clipped[:, a]
+        for start, stop in runs(widened):
             if filled[start:stop].any():
                 continue
-            # the gyro's own anti-alias filter lags the jump into and out of the clip: the
-            # unclipped samples next to it under-read the rate, so they are replaced too
-            start, stop = max(0, start - pad), min(n, stop + pad)
             lo, hi = max(0, start - margin), min(n, stop + margin)
             window = reference[lo:hi]
             if hi - lo < smoothing + 2 or not np.all(np.isfinite(window)):
