@@ -13,7 +13,7 @@ import pytest
 from sensorfish.estimation import FilterSettings, accuracy, consistency, read_truth_csv, reconstruct
 from sensorfish.estimation import navigation as nav
 from sensorfish.estimation.attitude import rotate_body, skew
-from sensorfish.estimation.reconstruction import _gyro_carried, _turned, _window_alignment
+from sensorfish.estimation.reconstruction import _bridge_lost_attitude, _gyro_carried, _turned, _window_alignment
 from sensorfish.events.detect import detect_events
 from sensorfish.fields.base import SOLID_SIZE, STATUS_OK
 from sensorfish.fields.native import load_field
@@ -129,6 +129,50 @@ def test_turned_state_keeps_the_velocity_and_resets_the_attitude_covariance():
     assert not P_turned[th, nav.X_P:nav.X_P + 3].any()
     np.testing.assert_array_equal(P_turned[nav.X_P:nav.X_P + 3, nav.X_P:nav.X_P + 3], P[0:3, 0:3])
     assert np.all(np.linalg.eigvalsh(P_turned) > 0.0)
+
+
+def test_the_attitude_through_a_spin_up_nothing_measured_is_bridged():
+    """A strike spins the probe up past full scale for milliseconds: the clipped gyro turns the
+    attitude by too little, and the epochs between the last one before and the re-aligned one
+    after keep that error. Bridged, they are the gyro-carried attitude turned by the share of the
+    unmeasured rotation already past: exact for an even excess about the long axis, up to the
+    tumble's turning of that axis."""
+    rate_hz, M, n = 2048.0, 16, 160
+    t, omega, _, _, _, _ = tumbling_motion(n=n, rate_hz=rate_hz)
+    unknown = np.zeros(n + 1, dtype=bool)
+    unknown[40:80] = True  # 40 samples at 100 rad/s beyond full scale: 1.95 rad nothing measured
+    true_rate = omega.copy()
+    true_rate[unknown, 0] += 100.0
+    e = quaternion_from_matrix(rodrigues([0.3, -0.5, 0.8], 1.1))
+    truth = np.empty((n + 1, 3, 3))
+    e_next = np.empty(4)
+    for i in range(n + 1):
+        truth[i] = rotation_matrix(e)
+        if i < n:
+            rotate_body(e, np.ascontiguousarray(0.5 * (true_rate[i] + true_rate[i + 1]) / rate_hz), e_next)
+            e = e_next.copy()
+    gyro = omega  # the clipped axis read its full scale: the excess is what nothing measured
+    epochs = np.arange(0, n + 1, M)
+    nominal = np.array([nominal_with(truth[i]) for i in epochs])
+    _, carried = _gyro_carried(nominal[2], gyro, t, 2 * M, 5 * M)
+    for k in (3, 4):
+        nominal[k] = nominal_with(carried[(k - 2) * M])
+        nominal[k, nav.N_V:nav.N_V + 3] = rotation_matrix(nominal[k, nav.N_E:nav.N_E + 4]) @ [1.0, 2.0, 3.0]
+    before = nominal.copy()
+    episodes = [(40 // M, -(-80 // M), 6, 9)]
+    assert episodes[0][:2] == (2, 5)
+
+    def error_deg(k):
+        return angle_deg(rotation_matrix(np.ascontiguousarray(nominal[k, nav.N_E:nav.N_E + 4])) @ truth[epochs[k]].T)
+
+    assert error_deg(3) > 20.0 and error_deg(4) > 60.0
+    _bridge_lost_attitude(nominal, episodes, unknown, gyro, t, 0, M)
+    assert max(error_deg(3), error_deg(4)) < 3.0  # measured 1.7 and 1.9
+    for k in (3, 4):
+        C = rotation_matrix(np.ascontiguousarray(nominal[k, nav.N_E:nav.N_E + 4]))
+        np.testing.assert_allclose(C.T @ nominal[k, nav.N_V:nav.N_V + 3], [1.0, 2.0, 3.0], atol=1e-12)
+    untouched = [k for k in range(len(epochs)) if k not in (3, 4)]
+    np.testing.assert_array_equal(nominal[untouched], before[untouched])
 
 
 KAPLAN_STRIKES = ("kaplan_strike", "kaplan_scrape", "kaplan_wall_scrape", "kaplan_strikes_saturated")

@@ -17,6 +17,7 @@ from dataclasses import dataclass, field as dc_field
 
 import numpy as np
 from scipy import stats
+from scipy.spatial.transform import Rotation
 
 from ..errors import InputError
 from ..fields.base import FLOW_DVDT, FLOW_GRADIENT, FLOW_SIZE, KIND_GRID, STATUS_OK
@@ -603,6 +604,7 @@ def reconstruct(recording, field, release, *, body=None, fluid=None, settings: F
         deltas[lo:hi], P_smooth[lo:hi] = error_state_rts(out["P_post"][lo:hi], out["P_prior"][lo:hi],
                                                          out["Phi"][lo:hi - 1], out["corrections"][lo:hi])
     nom_smooth = nav.smooth_nominal(out["nom_post"][:K], deltas, K)
+    _bridge_lost_attitude(nom_smooth, episodes, unknown_rate, gyro_filled, t_field, s0, M)
     smoothed_at = _time.perf_counter()
 
     times = epoch_time[:K]
@@ -861,13 +863,14 @@ def _windows(times, values, window):
 
 
 def _realignment_episodes(lost, unknown_rate, s0, M, n_epochs):
-    """(ka, kb, k_next) for each run of samples whose body rate or specific force was not
-    measured (a clipped gyro, a spin read from the magnetometer, an impact).
+    """(k_lost, ka, kb, k_next) for each run of samples whose body rate or specific force was
+    not measured (a clipped gyro, a spin read from the magnetometer, an impact).
 
     ``kb`` is the first epoch whose samples all follow the run (the accelerometer and the
     magnetometer are compared with the model again), ``ka`` the first after the run's last
-    sample of unknown rate (where the attitude was lost; ``kb`` if it has none), ``k_next``
-    the last epoch before the next run starts.
+    sample of unknown rate (where the attitude was lost; ``kb`` if it has none), ``k_lost``
+    the last before its first such sample (``ka`` if it has none), ``k_next`` the last epoch
+    before the next run starts.
     """
     found = runs(lost[s0:])
     episodes = []
@@ -877,10 +880,11 @@ def _realignment_episodes(lost, unknown_rate, s0, M, n_epochs):
             break
         unknown = np.flatnonzero(unknown_rate[s0 + start:s0 + stop])
         ka = -(-(int(start) + int(unknown[-1]) + 1) // M) if unknown.size else kb
+        k_lost = (int(start) + int(unknown[0])) // M if unknown.size else ka
         next_lost = int(found[index + 1][0]) if index + 1 < len(found) else n_epochs * M
-        if episodes and ka <= episodes[-1][1]:
+        if episodes and ka <= episodes[-1][2]:
             continue
-        episodes.append((ka, kb, next_lost // M))
+        episodes.append((k_lost, ka, kb, next_lost // M))
     return episodes
 
 
@@ -903,7 +907,7 @@ def _filter_with_realignment(run, out, nom0, P0, n_epochs, episodes, turn_for, c
     k, nom, P = 0, nom0, P0
     decisions = []
     psi = np.empty(3)
-    for ka, kb, k_next in episodes:
+    for _, ka, kb, k_next in episodes:
         if ka < k:
             continue
         done = _run_resumed(run, out, k, kb - k, nom, P)
@@ -939,6 +943,37 @@ def _filter_with_realignment(run, out, nom0, P0, n_epochs, episodes, turn_for, c
         k, nom, P = kb, out["nom_post"][kb].copy(), out["P_post"][kb].copy()
     done = _run_resumed(run, out, k, n_epochs - k, nom, P)
     return k + done, decisions
+
+
+def _bridge_lost_attitude(nominal, episodes, unknown_rate, gyro, time, s0, M):
+    """The smoothed attitudes through each run of unknown body rate (``episodes`` from
+    :func:`_realignment_episodes`), in place.
+
+    While the rate is beyond what anything measured (a strike's spin-up: ~10 ms at hundreds of
+    rad/s) the filter turns the attitude by the clipped rates and can end tens of degrees off;
+    the re-alignment puts the attitude right after it (``ka``) and the smoother runs on each
+    side alone, so nothing carries that back. Here each epoch between ``k_lost`` and ``ka`` is
+    the attitude at ``k_lost`` carried by the gyro, turned (about a fixed inertial axis, by the
+    share of the run's unknown-rate samples already past) by the rotation that takes the
+    carried attitude at ``ka`` onto the smoothed one there: the rate nothing measured is taken
+    to have acted evenly over the samples that did not measure it. The inertial velocity is
+    kept; the covariance is the smoother's, which has the impact's inflated rate noise.
+    """
+    n_epochs = nominal.shape[0]
+    for k_lost, ka, _, _ in episodes:
+        if ka >= n_epochs or ka - k_lost < 2:
+            continue
+        s_start, s_end = s0 + k_lost * M, s0 + ka * M
+        _, carried = _gyro_carried(nominal[k_lost], gyro, time, s_start, s_end)
+        C_end = rotation_matrix(np.ascontiguousarray(nominal[ka, nav.N_E:nav.N_E + 4]))
+        psi = Rotation.from_matrix(carried[-1].T @ C_end).as_rotvec()
+        unknown = np.cumsum(unknown_rate[s_start:s_end])
+        for k in range(k_lost + 1, ka):
+            j = (k - k_lost) * M
+            before = nominal[k, nav.N_E:nav.N_E + 4].copy()
+            turn = Rotation.from_rotvec(unknown[j - 1] / unknown[-1] * psi).as_matrix()
+            nominal[k, nav.N_E:nav.N_E + 4] = quaternion_from_matrix(carried[j] @ turn)
+            nav._keep_inertial_velocity(before, nominal[k])
 
 
 def _window_alignment(nom, time, accel, mag, gyro, valid_acc, valid_m, s_start, s_end, v_start, v_end, lever,
