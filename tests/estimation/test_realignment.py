@@ -191,7 +191,7 @@ def _strike_passage(name, **settings):
 
 @pytest.mark.parametrize("name", KAPLAN_STRIKES)
 def test_strike_passages_keep_their_attitude(name):
-    """Measured 8-33 degrees (benchmarks/RESULTS.md); without the re-alignment 73-134.
+    """Measured 5-30 degrees (benchmarks/RESULTS.md, round 10); without the re-alignment 73-134.
 
     The fraction inside 2 sigma is a floor, not a target: over 37 strike passages
     (``bench_reconstruct.py --strikes``) it ranges 0.41-0.98 and one passage is one draw;
