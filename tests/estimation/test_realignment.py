@@ -6,19 +6,23 @@ sensor readings are known exactly; the field_data strike passages check what it 
 """
 
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
+from scipy import signal
 
 from sensorfish.estimation import FilterSettings, accuracy, consistency, read_truth_csv, reconstruct
 from sensorfish.estimation import navigation as nav
 from sensorfish.estimation.attitude import rotate_body, skew
-from sensorfish.estimation.reconstruction import _bridge_lost_attitude, _gyro_carried, _turned, _window_alignment
+from sensorfish.estimation.reconstruction import (_Spin, _bridge_lost_attitude, _gyro_carried, _turn_sd_deg,
+                                                  _turned, _window_alignment)
 from sensorfish.events.detect import detect_events
 from sensorfish.fields.base import SOLID_SIZE, STATUS_OK
 from sensorfish.fields.native import load_field
 from sensorfish.fields.sampling import sample_solids
 from sensorfish.physics.rotation import quaternion_from_matrix, rotation_matrix
+from sensorfish.sensors.instrument import load_profile
 from sensorfish.sensors.recording import FLAG_GYRO_SATURATED, read_recording
 
 REPO = Path(__file__).resolve().parents[2]
@@ -175,6 +179,96 @@ def test_the_attitude_through_a_spin_up_nothing_measured_is_bridged():
     np.testing.assert_array_equal(nominal[untouched], before[untouched])
 
 
+def spinning_readings(spin=60.0, duration=1.0, accel_bias=(0.0, 0.6, -0.8), mag_bias=(0.0, 2e-6, -3e-6)):
+    """A probe spinning about its long axis at ``spin`` rad/s (9.5 Hz) while accelerating, read
+    through the device profile's anti-alias filters (at the oversampled rate, then decimated) with
+    body-fixed biases across the axis. Returns time, rates, attitudes, accel, mag, velocity change."""
+    profile = load_profile()
+    rate, oversample = profile.sample_rate_hz, profile.oversample
+    fine = rate * oversample
+    n = int(duration * fine) + 1
+    t = np.arange(n) / fine
+    omega = np.column_stack([spin + 0.0 * t, 1.5 * np.cos(3.0 * t), -1.0 + 0.0 * t])
+    acceleration = np.column_stack([0.5 * np.sin(2.0 * t), 0.2 + 0.0 * t, 0.3 + 0.0 * t])
+    e = quaternion_from_matrix(rodrigues([0.3, -0.5, 0.8], 1.1))
+    attitudes = np.empty((n, 3, 3))
+    e_next = np.empty(4)
+    for i in range(n):
+        attitudes[i] = rotation_matrix(e)
+        if i < n - 1:
+            rotate_body(e, np.ascontiguousarray(0.5 * (omega[i] + omega[i + 1]) / fine), e_next)
+            e = e_next.copy()
+    force = np.einsum("nij,nj->ni", attitudes, acceleration - GRAVITY)
+    field = np.einsum("nij,j->ni", attitudes, EARTH)
+
+    def device(values, bandwidth):
+        sos = signal.butter(profile.filter_order, bandwidth, fs=fine, output="sos")
+        zi = signal.sosfilt_zi(sos)[:, :, None] * values[0][None, None, :]
+        return signal.sosfilt(sos, values, axis=0, zi=zi)[0][::oversample]
+
+    accel = device(force, profile.accelerometer.bandwidth_hz) + np.asarray(accel_bias)
+    mag = device(field, profile.magnetometer.bandwidth_hz) + np.asarray(mag_bias)
+    dv = acceleration[:-oversample:oversample].sum(axis=0) / rate
+    return t[::oversample], omega[::oversample], attitudes[::oversample], accel, mag, dv
+
+
+def test_the_turn_is_measured_during_a_readable_spin():
+    """During a spin a bias across the axis turns with the body and averages out of the carried
+    means, where after the spin it turns the TRIAD (0.5 m/s^2 normal to the field: 8 degrees); the
+    inertial vectors turn in body axes at the spin frequency and the filters lag them (the
+    magnetometer's by 14 degrees at 9.5 Hz): divided by the filters' responses, the window finds
+    the attitude error; read as recorded, it does not."""
+    t, omega, attitudes, accel, mag, dv = spinning_readings()
+    n = t.shape[0] - 1
+    axis = np.zeros(n + 1, dtype=np.int64)
+    valid = np.ones(n + 1, dtype=bool)
+    spin = _Spin(SimpleNamespace(metadata={}, sample_rate_hz=2048.0), load_profile(), t, accel, mag, axis, valid, valid)
+    assert spin.readable[20:-20].all()
+    # the field turns in body axes at the spin, give or take the transverse rates' share
+    assert np.mean(spin.spin_hz[20:-20]) == pytest.approx(-60.0 / (2.0 * np.pi), rel=0.05)
+    wrong = rodrigues([1.0, 2.0, -0.5], 0.6)
+    window = (40, n - 40)
+    start = nominal_with(attitudes[window[0]] @ wrong)
+    v0 = np.array([1.0, -0.5, 4.0])
+    zero = np.zeros(3)
+    v_start = v0 + dv * window[0] / n
+    v_end = v0 + dv * window[1] / n
+    force, field = spin.unfiltered(start, t, omega, window[0], window[1], zero)
+
+    def error_deg(accel_used, mag_used):
+        found = _window_alignment(start, t, accel_used, mag_used, omega, valid, valid, window[0], window[1], v_start,
+                                  v_end, zero, GRAVITY, EARTH, 0.5)
+        return angle_deg(found["D"].T @ wrong.T)
+
+    assert error_deg(force, field) < 1.0  # measured 0.16 (0.007 without the biases)
+    assert error_deg(accel, mag) > 5.0  # measured 29
+
+    # the same biases on a probe that does not spin: 6.6 degrees
+    t, omega, attitudes, accel, mag, dv = spinning_readings(spin=0.0)
+    start = nominal_with(attitudes[window[0]] @ wrong)
+    assert error_deg(accel, mag) > 3.0
+
+
+def test_the_predicted_turn_sigma_counts_the_velocity_and_the_bias_across_the_spin():
+    """The window whose turn is better known is taken (during the spin or after it): the turn about
+    the field is uncertain by the expected force's error (the end velocities' over the span) and
+    the accelerometer bias's, each only in the direction normal to both the field and the force's
+    normal part, over that normal part; a spin leaves only the bias along its axis."""
+    posts = np.array([nominal_with(np.eye(3)), nominal_with(np.eye(3))])
+    P = np.zeros((2, nav.NX, nav.NX))
+    P[:, nav.X_V:nav.X_V + 3, nav.X_V:nav.X_V + 3] = 0.3**2 * np.eye(3)
+    earth = np.array([0.0, 0.0, 5.0e-5])  # vertical: gravity has no part normal to it
+    posts[1, nav.N_V:nav.N_V + 3] = [2.0, 0.0, 0.0]  # 4 m/s^2 along x over 0.5 s
+    # across = z x x = y: the velocity's y error at both ends, over T, over the 4 m/s^2
+    expected = np.degrees(np.sqrt(2.0) * 0.3 / 0.5 / 4.0)
+    assert _turn_sd_deg(posts, P, 0.5, GRAVITY, earth, None) == pytest.approx(expected, rel=1e-12)
+    P[0, nav.X_BA:nav.X_BA + 3, nav.X_BA:nav.X_BA + 3] = np.diag([0.01, 0.5**2, 0.01])
+    with_bias = np.degrees(np.sqrt(2.0 * (0.3 / 0.5) ** 2 + 0.25) / 4.0)
+    assert _turn_sd_deg(posts, P, 0.5, GRAVITY, earth, None) == pytest.approx(with_bias, rel=1e-12)
+    # spinning about x, the y bias averages out
+    assert _turn_sd_deg(posts, P, 0.5, GRAVITY, earth, 0) == pytest.approx(expected, rel=1e-12)
+
+
 KAPLAN_STRIKES = ("kaplan_strike", "kaplan_scrape", "kaplan_wall_scrape", "kaplan_strikes_saturated")
 
 
@@ -209,7 +303,8 @@ def test_strike_passages_keep_their_attitude(name):
 def test_the_strike_impulse_from_the_contact_law_keeps_the_position(name, bound, without):
     """The strike's unmeasured velocity change predicted by the tracker's contact law and chosen
     by the hypothesis test (reconstruction._StrikeImpulses). Smoothed position RMSE measured
-    0.042 / 0.317 m, and 0.365 / 2.93 m with the impulse left to the process noise."""
+    0.044 / 0.214 m (round 10; 0.042 / 0.317 in round 9), and 0.365 / 2.93 m with the impulse left to
+    the process noise (round 9)."""
     rec, truth, _ = _strike_passage(name)
     assert any(p["applied"] for p in rec.diagnostics.strike_impulses)
     s = rec.smoothed
@@ -221,13 +316,15 @@ def test_the_strike_impulse_from_the_contact_law_keeps_the_position(name, bound,
 
 
 @pytest.mark.parametrize("name", ("kaplan_strike", pytest.param("kaplan_strikes_saturated", marks=pytest.mark.xfail(
-    strict=True, reason="issue 6: since the strike impulses (_StrikeImpulses) the long axis is 9.4 deg rms off "
-    "through this passage's spin (1.8 before), while its position went from 2.93 to 0.32 m"))))
+    strict=True, reason="issue 6: the long axis is 18.2 deg rms off through this passage's spin (1.8 before the "
+    "strike impulses, 9.4 with them, 18.2 since its re-alignment is measured during the spin, round 10), while its "
+    "position went from 2.93 to 0.21 m"))))
 def test_the_long_axis_is_held_through_the_spin(name):
     """While the gyro's long axis is clipped (1.7 s at up to 30 000 deg/s after the strike) the
     spin axis's accelerometer and magnetometer readings, which the spin does not turn, are
     compared with the model. The long axis's pointing error over the spin (from 0.2 s after
-    it starts): measured 2.7 and 1.8 degrees (2.3 and 9.4 since the strike impulses); 4.6 and 4.7 without them (and without the tumble
+    it starts): measured 2.7 and 1.8 degrees (2.3 and 9.4 since the strike impulses, 1.8 and 18.2 since the
+    re-alignment is measured during the spin); 4.6 and 4.7 without them (and without the tumble
     read through the gyro's filter, saturation.py)."""
     rec, truth, _ = _strike_passage(name)
     # one update an epoch through most of the spin's ~100 epochs, counted in its own one-degree group

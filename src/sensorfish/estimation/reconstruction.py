@@ -34,7 +34,7 @@ from . import navigation as nav
 from .attitude import rotate_body, rotation_vector_from_matrix, triad
 from .baselines import model_only, strapdown
 from .kalman import error_state_rts
-from .saturation import clipped_axes, fill_clipped_rates, runs
+from .saturation import clipped_axes, fill_clipped_rates, lowpass_response, runs, spin_frequency
 from .metrics import inertial_velocity
 
 
@@ -452,9 +452,12 @@ def reconstruct(recording, field, release, *, body=None, fluid=None, settings: F
     axis = np.where(filled & ~unknown_rate, np.argmax(filled_axes, axis=1), -1).astype(np.int64)
     spin_axis_acc = np.where(valid_acc, axis, -1)
     spin_axis_mag = np.where(valid_m, axis, -1)
+    spin_valid_acc, spin_valid_m = valid_acc & (axis >= 0), valid_m & (axis >= 0)
     valid_m &= ~filled
     valid_acc &= ~filled
     accel = np.ascontiguousarray(np.nan_to_num(recording.accel), dtype=float)
+    spin = (_Spin(recording, profile, time_s, accel, mag, axis, spin_valid_acc, spin_valid_m)
+            if use_mag and filled.any() else None)
     pressure = np.ascontiguousarray(np.nan_to_num(recording.pressure), dtype=float)
     impact_intervals = [(float(a), float(b)) for a, b in impacts]
     impact = _interval_mask(time_s, impact_intervals, settings.impact_padding_s)
@@ -570,9 +573,35 @@ def reconstruct(recording, field, release, *, body=None, fluid=None, settings: F
     def turn_for(kb, n_window, scratch):
         posts = scratch["nom_post"][[0, -1]]
         v_start, v_end = inertial_velocity(posts[:, nav.N_E:nav.N_E + 4], posts[:, nav.N_V:nav.N_V + 3])
-        return _window_alignment(posts[0], t_field, accel, mag, gyro_filled, valid_acc, valid_m, s0 + kb * M,
+        turn = _window_alignment(posts[0], t_field, accel, mag, gyro_filled, valid_acc, valid_m, s0 + kb * M,
                                  s0 + (kb + n_window) * M, v_start, v_end, inst.lever_a, inst.gravity, earth,
                                  settings.realignment_min_force)
+        if turn is not None:
+            span_s = epoch_time[kb + n_window] - epoch_time[kb]
+            turn["turn_sd_deg"] = _turn_sd_deg(posts, scratch["P_post"][[0, -1]], span_s, inst.gravity, earth, None)
+        return turn
+
+    def spin_turn_for(ka, kb):
+        """(epoch, turn) measured over the last readable stretch of the spin in [ka, kb), or None."""
+        if spin is None:
+            return None
+        found = spin.window(s0, M, ka, kb, settings.realignment_window_epochs, settings.realignment_min_epochs)
+        if found is None:
+            return None
+        kw, n_window = found
+        posts = out["nom_post"][[kw, kw + n_window]]
+        v_start, v_end = inertial_velocity(posts[:, nav.N_E:nav.N_E + 4], posts[:, nav.N_V:nav.N_V + 3])
+        s_start, s_end = s0 + kw * M, s0 + (kw + n_window) * M
+        force, field_b = spin.unfiltered(posts[0], t_field, gyro_filled, s_start, s_end, inst.lever_a)
+        turn = _window_alignment(posts[0], t_field, force, field_b, gyro_filled, spin.valid_acc, spin.valid_m,
+                                 s_start, s_end, v_start, v_end, inst.lever_a, inst.gravity, earth,
+                                 settings.realignment_min_force)
+        if turn is None:
+            return None
+        turn["turn_sd_deg"] = _turn_sd_deg(posts, out["P_post"][[kw, kw + n_window]],
+                                           epoch_time[kw + n_window] - epoch_time[kw], inst.gravity, earth,
+                                           int(spin.axis[s_start]))
+        return kw, dict(turn, during_spin=True)
 
     episodes = (_realignment_episodes(unknown_rate | filled | impact, unknown_rate, s0, M, E)
                 if use_mag and settings.realignment else [])
@@ -592,8 +621,8 @@ def reconstruct(recording, field, release, *, body=None, fluid=None, settings: F
         """The attitude of epoch ka's post carried to epoch kb by the gyro alone."""
         return _gyro_carried(out["nom_post"][ka], gyro_filled, t_field, s0 + ka * M, s0 + kb * M)[1][-1]
 
-    completed, realignments = _filter_with_realignment(run, out, nom0, P0, E, episodes, turn_for, carry,
-                                                       use_axial, settings)
+    completed, realignments = _filter_with_realignment(run, out, nom0, P0, E, episodes, turn_for, spin_turn_for,
+                                                       carry, use_axial, settings)
     filtered_at = _time.perf_counter()
     K = completed + 1
     # a re-alignment replaced the post at its epoch: the smoother runs on each side of it alone
@@ -888,7 +917,8 @@ def _realignment_episodes(lost, unknown_rate, s0, M, n_epochs):
     return episodes
 
 
-def _filter_with_realignment(run, out, nom0, P0, n_epochs, episodes, turn_for, carry, use_axial, settings):
+def _filter_with_realignment(run, out, nom0, P0, n_epochs, episodes, turn_for, spin_turn_for, carry, use_axial,
+                             settings):
     """Forward pass, re-aligned after each episode of lost attitude (``episodes`` from
     :func:`_realignment_episodes`).
 
@@ -902,7 +932,10 @@ def _filter_with_realignment(run, out, nom0, P0, n_epochs, episodes, turn_for, c
     ``ka`` and ``kb`` carries it too: a fixed inertial rotation commutes with the gyro's
     body-axes propagation. ``use_axial(ka, kb)`` then adds the spin axis's readings over the
     episode (``run_filter``'s ``spin_axis_*``); where it has any, the pass runs again from ``ka``
-    even when no turn is applied. Returns (epochs completed, one record per measured correction).
+    even when no turn is applied. ``spin_turn_for(ka, kb)`` measures the correction instead over
+    the readable end of the spin before ``kb`` (:class:`_Spin`: a bias across the spin axis
+    averages out there); the window whose predicted sigma (:func:`_turn_sd_deg`) is the smaller is
+    used. Returns (epochs completed, one record per measured correction).
     """
     k, nom, P = 0, nom0, P0
     decisions = []
@@ -913,22 +946,26 @@ def _filter_with_realignment(run, out, nom0, P0, n_epochs, episodes, turn_for, c
         done = _run_resumed(run, out, k, kb - k, nom, P)
         if done < kb - k:
             return k + done, decisions
+        turn, k_measured = None, kb
         n_window = min(settings.realignment_window_epochs, k_next - kb)
-        turn = None
         if n_window >= settings.realignment_min_epochs:
             scratch = _epoch_arrays(n_window)
             if run(kb, n_window, out["nom_post"][kb].copy(), out["P_post"][kb].copy(), scratch) == n_window:
                 turn = turn_for(kb, n_window, scratch)
+        during_spin = spin_turn_for(ka, kb)
+        if during_spin is not None and (turn is None or during_spin[1]["turn_sd_deg"] < turn["turn_sd_deg"]):
+            k_measured, turn = during_spin
         if turn is not None:
-            # the whole correction at kb, the magnetometer's update there and the window's, as one
-            # inertial rotation D (C -> C D); carried back to ka by the gyro it is the same D
-            C_post = rotation_matrix(np.ascontiguousarray(out["nom_post"][kb, nav.N_E:nav.N_E + 4]))
-            C_carried = carry(ka, kb)
+            # the whole correction at the window's start (after kb: the magnetometer's update there and
+            # the window's), as one inertial rotation D (C -> C D); carried back to ka by the gyro it
+            # is the same D
+            C_post = rotation_matrix(np.ascontiguousarray(out["nom_post"][k_measured, nav.N_E:nav.N_E + 4]))
+            C_carried = carry(ka, k_measured)
             D = C_carried.T @ C_post @ turn.pop("D")
             rotation_vector_from_matrix(D, psi)
             angle = float(np.degrees(np.linalg.norm(psi)))
             applied = angle >= settings.realignment_min_turn_deg
-            decisions.append({"epoch": int(ka), "measured_from_epoch": int(kb), "applied": applied,
+            decisions.append({"epoch": int(ka), "measured_from_epoch": int(k_measured), "applied": applied,
                               "correction_deg": angle, **turn})
             if applied:
                 nom, P = _turned(out["nom_post"][ka], out["P_post"][ka], D, settings.realignment_sd)
@@ -974,6 +1011,115 @@ def _bridge_lost_attitude(nominal, episodes, unknown_rate, gyro, time, s0, M):
             turn = Rotation.from_rotvec(unknown[j - 1] / unknown[-1] * psi).as_matrix()
             nominal[k, nav.N_E:nav.N_E + 4] = quaternion_from_matrix(carried[j] @ turn)
             nav._keep_inertial_velocity(before, nominal[k])
+
+
+def _turn_sd_deg(posts, P_posts, span_s, gravity, earth, spin_axis):
+    """Predicted 1-sigma (deg) of a window's turn about the Earth's field: the window's expected
+    specific force ``(v_end - v_start) / T - g`` is uncertain by the end velocities' errors over T,
+    and its measured mean by the accelerometer bias (across the spin axis ``spin_axis`` a bias
+    turns with the body and averages out; ``None``: no spin, all of it); only the part normal to
+    both the field and the force's own normal component turns the TRIAD, by that over the force's
+    normal component."""
+    covariance = np.zeros((3, 3))
+    for j in range(2):
+        # the velocity error is held in the nominal body axes (navigation._keep_inertial_velocity)
+        C = rotation_matrix(np.ascontiguousarray(posts[j, nav.N_E:nav.N_E + 4]))
+        covariance += C.T @ P_posts[j][nav.X_V:nav.X_V + 3, nav.X_V:nav.X_V + 3] @ C / span_s**2
+    v = inertial_velocity(posts[:, nav.N_E:nav.N_E + 4], posts[:, nav.N_V:nav.N_V + 3])
+    C = rotation_matrix(np.ascontiguousarray(posts[0, nav.N_E:nav.N_E + 4]))
+    bias = P_posts[0][nav.X_BA:nav.X_BA + 3, nav.X_BA:nav.X_BA + 3]
+    if spin_axis is not None:
+        keep = np.zeros((3, 3))
+        keep[spin_axis, spin_axis] = 1.0
+        bias = keep @ bias @ keep
+    covariance += C.T @ bias @ C
+    field = earth / np.linalg.norm(earth)
+    force = (v[1] - v[0]) / span_s - gravity
+    normal = force - (force @ field) * field
+    across = np.cross(field, normal)
+    return float(np.degrees(np.sqrt(across @ covariance @ across) / (np.linalg.norm(normal) ** 2)))
+
+
+class _Spin:
+    """The readable part of a spin past the gyro's full scale, for measuring the re-alignment during it.
+
+    Spinning about its long axis, a body-fixed error (the accelerometer's and magnetometer's
+    biases across the axis, the lever arm's centripetal term) turns with the body and its mean
+    over whole turns in the gyro-carried frame vanishes, where after the spin the accelerometer
+    bias's component normal to the Earth's field turns the window's TRIAD by ~8 deg per 0.5 m/s^2
+    (benchmarks/RESULTS.md, round 10). The vectors fixed in inertial axes (gravity and the flow's
+    acceleration, the Earth's field) turn in body axes at the spin frequency, and each sensor's
+    anti-alias filter lags them (the magnetometer's 100 Hz four-pole filter by 15 deg at 10 Hz):
+    the transverse pair of each is divided by its filter's response at the spin frequency (read
+    from the magnetometer's angle, :func:`saturation.spin_frequency`) before the window's means.
+    Only samples slower than half the magnetometer's bandwidth are used (its gain within 0.3 %).
+    """
+
+    smoothing = 17  # samples of the spin frequency's Savitzky-Golay derivative, as the fill's
+
+    def __init__(self, recording, profile, time_s, accel, mag, axis, valid_acc, valid_m):
+        meta = recording.metadata
+        self.order = profile.filter_order
+        self.filter_rate = recording.sample_rate_hz * profile.oversample
+        self.bandwidth_acc = float(meta.get("accelerometer_bandwidth_hz", profile.accelerometer.bandwidth_hz))
+        self.bandwidth_mag = float(meta.get("magnetometer_bandwidth_hz", profile.magnetometer.bandwidth_hz))
+        self.accel, self.mag, self.axis = accel, mag, axis
+        self.valid_acc, self.valid_m = valid_acc, valid_m
+        self.spin_hz = np.full(time_s.shape[0], np.inf)
+        for a in range(3):
+            b, c = (a + 1) % 3, (a + 2) % 3
+            for start, stop in runs(axis == a):
+                if stop - start > self.smoothing:
+                    pair = mag[start:stop, b] + 1j * mag[start:stop, c]
+                    self.spin_hz[start:stop] = spin_frequency(time_s[start:stop], pair, self.smoothing)
+        self.readable = axis >= 0
+        if self.bandwidth_mag > 0:
+            self.readable &= np.abs(self.spin_hz) < 0.5 * self.bandwidth_mag
+
+    def window(self, s0, M, ka, kb, n_max, n_min):
+        """(kw, n): the last run of up to ``n_max`` whole epochs in [ka, kb) whose samples spin
+        readably about one axis; None if it is shorter than ``n_min``."""
+        k_end = kb
+        while k_end - ka >= n_min:
+            kw = k_end
+            while kw > ka and k_end - kw < n_max:
+                span = slice(s0 + (kw - 1) * M, s0 + kw * M + 1)
+                if not (self.readable[span].all() and (self.axis[span] == self.axis[s0 + k_end * M - 1]).all()):
+                    break
+                kw -= 1
+            if k_end - kw >= n_min:
+                return kw, k_end - kw
+            k_end = kw - 1 if kw < k_end else k_end - 1
+        return None
+
+    def unfiltered(self, nom, time, gyro, s_start, s_end, lever):
+        """Copies of the accelerometer and magnetometer with the transverse pairs of samples
+        [s_start, s_end] divided by their filters' responses at the spin frequency; the static part
+        in body axes (the lever arm's term from the gyro, ``nom``'s magnetometer bias) is not turned."""
+        force, field_b = self.accel.copy(), self.mag.copy()
+        rates, _ = _gyro_carried(nom, gyro, time, s_start, s_end)
+        zero, lever_term = np.zeros(3), np.empty(3)
+        static_acc = np.empty((s_end + 1 - s_start, 3))
+        for i in range(s_start, s_end + 1):
+            lo, hi = max(i - 1, s_start), min(i + 1, s_end)
+            w_dot = (rates[hi - s_start] - rates[lo - s_start]) / (time[hi] - time[lo])
+            specific_force_into(zero, rates[i - s_start], zero, w_dot, lever, zero, lever_term)
+            static_acc[i - s_start] = lever_term
+        static_mag = np.tile(nom[nav.N_BM:nav.N_BM + 3], (s_end + 1 - s_start, 1))
+        span = slice(s_start, s_end + 1)
+        a = self.axis[s_start:s_end + 1]
+        for values, static, bandwidth in ((force, static_acc, self.bandwidth_acc),
+                                          (field_b, static_mag, self.bandwidth_mag)):
+            block = values[span]
+            for axis in np.unique(a[a >= 0]):
+                rows = np.flatnonzero(a == axis)
+                b, c = (axis + 1) % 3, (axis + 2) % 3
+                pair = (block[rows, b] - static[rows, b]) + 1j * (block[rows, c] - static[rows, c])
+                pair = pair / lowpass_response(self.spin_hz[s_start + rows], bandwidth, self.order, self.filter_rate)
+                block[rows, b] = pair.real + static[rows, b]
+                block[rows, c] = pair.imag + static[rows, c]
+            values[span] = block
+        return force, field_b
 
 
 def _window_alignment(nom, time, accel, mag, gyro, valid_acc, valid_m, s_start, s_end, v_start, v_end, lever,

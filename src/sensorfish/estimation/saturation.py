@@ -63,6 +63,14 @@ def lowpass_response(frequency_hz, bandwidth_hz, order, filter_rate_hz):
     return gain * np.exp(1j * np.sign(f) * phase)
 
 
+def spin_frequency(time_s, pair, smoothing=17):
+    """Signed frequency (Hz) at which the transverse pair ``pair`` (complex, ``b_b + i b_c``) of an
+    inertially fixed vector turns in body axes: the Savitzky-Golay derivative of its unwrapped
+    angle over ``smoothing`` samples."""
+    dt = np.median(np.diff(time_s))
+    return signal.savgol_filter(np.unwrap(np.angle(pair)), smoothing, 2, deriv=1, delta=dt) / (2.0 * np.pi)
+
+
 def runs(mask):
     """(start, stop) index pairs of the runs of True in a boolean sequence."""
     edges = np.flatnonzero(np.diff(np.r_[0, np.asarray(mask).astype(np.int8), 0]))
@@ -111,9 +119,7 @@ def fill_clipped_rates(time_s, gyro, clipped, reference, bandwidth_hz, order, fi
             if np.median(np.abs(z[start - lo:stop - lo]) / magnitude[start - lo:stop - lo]) < min_projection:
                 continue
             t = time_s[lo:hi]
-            dt = np.median(np.diff(t))
-            theta_measured = np.unwrap(np.angle(z))
-            spin_hz = signal.savgol_filter(theta_measured, smoothing, 2, deriv=1, delta=dt) / (2.0 * np.pi)
+            spin_hz = spin_frequency(t, z, smoothing)
             z_true = z / lowpass_response(spin_hz, bandwidth_hz, order, filter_rate_hz)
             theta = np.unwrap(np.angle(z_true))
             rho2 = np.abs(z_true) ** 2
