@@ -1235,14 +1235,16 @@ diagnosis):
   through its change along the path); `kaplan_clean` meets position and attitude but is
   under-confident (99.0 % inside 2 sigma, round 7). Through saturating blade strikes the attitude
   now comes back after the strike (re-alignment about the Earth's field, a solid constraint and
-  the spin axis's readings through the spin, the spin-up bridged: 5-30 deg, was 22-134 deg;
-  64-99 % inside 2 sigma; median 7.5 deg over 37 strike passages, `bench_reconstruct.py --strikes
-  60`, and 9.7 deg over 53 held out, against 3 deg: the turn about the Earth's field rests on the
-  accelerometer bias against gravity's 3.7 m/s^2 normal to it, round 10), and the velocity
+  the spin axis's readings through the spin, the re-alignment measured during the spin where
+  that is better known, the spin-up bridged: 5-27 deg, was 22-134 deg; 68-99 % inside 2 sigma;
+  median 6.9 deg over 37 strike passages, `bench_reconstruct.py --strikes 60`, and 8.4 deg over 53
+  held out, against 3 deg: the turn about the Earth's field rests on the accelerometer bias
+  against gravity's 3.7 m/s^2 normal to it, or on the velocity change over a window in the spin,
+  round 10), and the velocity
   change lost in the clipped accelerometer samples is now predicted from the tracker's contact law
   and chosen by a hypothesis test on the filter's innovations (round 9), but the position still
-  misses 0.25 m on about half the strike passages (0.04-0.58 m on the bundled ones; median 0.24 m
-  over the 37 and 0.32 m over 53 held-out passages, was 0.50 / 0.60 m).
+  misses 0.25 m on about half the strike passages (0.04-0.61 m on the bundled ones; median 0.21 m
+  over the 37 and 0.28 m over 53 held-out passages, was 0.50 / 0.60 m).
 * **Event detection on the synthetic deployments** (`RESULTS.md`, `score_field_data.py`): the
   precision/recall and timing targets are met (strike, scrape, shear, nadir 1.00/1.00; strike peak
   time <= 1.95 ms), with two caveats: the truth's "resolvable" rule applies the detector's own
