@@ -41,6 +41,19 @@ def angle_deg(D):
     return np.degrees(np.arccos(np.clip((np.trace(D) - 1.0) / 2.0, -1.0, 1.0)))
 
 
+def integrate_attitudes(omega, rate_hz):
+    """Attitudes (n x 3 x 3, inertial -> body) from a fixed start turned by the body rates ``omega``."""
+    e = quaternion_from_matrix(rodrigues([0.3, -0.5, 0.8], 1.1))
+    attitudes = np.empty((omega.shape[0], 3, 3))
+    e_next = np.empty(4)
+    for i in range(omega.shape[0]):
+        attitudes[i] = rotation_matrix(e)
+        if i < omega.shape[0] - 1:
+            rotate_body(e, np.ascontiguousarray(0.5 * (omega[i] + omega[i + 1]) / rate_hz), e_next)
+            e = e_next.copy()
+    return attitudes
+
+
 def tumbling_motion(n=1024, rate_hz=2048.0, still=False, earth=EARTH):
     """Rates, attitudes, accelerometer and magnetometer samples of a body tumbling while it
     accelerates through the water (or, ``still``, does not; readings exact: no noise, no bias)."""
@@ -50,14 +63,7 @@ def tumbling_motion(n=1024, rate_hz=2048.0, still=False, earth=EARTH):
     acceleration = np.column_stack([6.0 * np.sin(3.0 * t), -2.0 + 4.0 * t, 1.5 * np.cos(7.0 * t)])
     if still:
         acceleration[:] = 0.0
-    e = quaternion_from_matrix(rodrigues([0.3, -0.5, 0.8], 1.1))
-    attitudes = np.empty((n + 1, 3, 3))
-    e_next = np.empty(4)
-    for i in range(n + 1):
-        attitudes[i] = rotation_matrix(e)
-        if i < n:
-            rotate_body(e, np.ascontiguousarray(0.5 * (omega[i] + omega[i + 1]) / rate_hz), e_next)
-            e = e_next.copy()
+    attitudes = integrate_attitudes(omega, rate_hz)
     accel = np.empty((n + 1, 3))
     mag = np.empty((n + 1, 3))
     for i in range(n + 1):
@@ -147,14 +153,7 @@ def test_the_attitude_through_a_spin_up_nothing_measured_is_bridged():
     unknown[40:80] = True  # 40 samples at 100 rad/s beyond full scale: 1.95 rad nothing measured
     true_rate = omega.copy()
     true_rate[unknown, 0] += 100.0
-    e = quaternion_from_matrix(rodrigues([0.3, -0.5, 0.8], 1.1))
-    truth = np.empty((n + 1, 3, 3))
-    e_next = np.empty(4)
-    for i in range(n + 1):
-        truth[i] = rotation_matrix(e)
-        if i < n:
-            rotate_body(e, np.ascontiguousarray(0.5 * (true_rate[i] + true_rate[i + 1]) / rate_hz), e_next)
-            e = e_next.copy()
+    truth = integrate_attitudes(true_rate, rate_hz)
     gyro = omega  # the clipped axis read its full scale: the excess is what nothing measured
     epochs = np.arange(0, n + 1, M)
     nominal = np.array([nominal_with(truth[i]) for i in epochs])
@@ -190,14 +189,7 @@ def spinning_readings(spin=60.0, duration=1.0, accel_bias=(0.0, 0.6, -0.8), mag_
     t = np.arange(n) / fine
     omega = np.column_stack([spin + 0.0 * t, 1.5 * np.cos(3.0 * t), -1.0 + 0.0 * t])
     acceleration = np.column_stack([0.5 * np.sin(2.0 * t), 0.2 + 0.0 * t, 0.3 + 0.0 * t])
-    e = quaternion_from_matrix(rodrigues([0.3, -0.5, 0.8], 1.1))
-    attitudes = np.empty((n, 3, 3))
-    e_next = np.empty(4)
-    for i in range(n):
-        attitudes[i] = rotation_matrix(e)
-        if i < n - 1:
-            rotate_body(e, np.ascontiguousarray(0.5 * (omega[i] + omega[i + 1]) / fine), e_next)
-            e = e_next.copy()
+    attitudes = integrate_attitudes(omega, fine)
     force = np.einsum("nij,nj->ni", attitudes, acceleration - GRAVITY)
     field = np.einsum("nij,j->ni", attitudes, EARTH)
 
