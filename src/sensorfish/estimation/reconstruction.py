@@ -1098,13 +1098,7 @@ class _Spin:
         in body axes (the lever arm's term from the gyro, ``nom``'s magnetometer bias) is not turned."""
         force, field_b = self.accel.copy(), self.mag.copy()
         rates, _ = _gyro_carried(nom, gyro, time, s_start, s_end)
-        zero, lever_term = np.zeros(3), np.empty(3)
-        static_acc = np.empty((s_end + 1 - s_start, 3))
-        for i in range(s_start, s_end + 1):
-            lo, hi = max(i - 1, s_start), min(i + 1, s_end)
-            w_dot = (rates[hi - s_start] - rates[lo - s_start]) / (time[hi] - time[lo])
-            specific_force_into(zero, rates[i - s_start], zero, w_dot, lever, zero, lever_term)
-            static_acc[i - s_start] = lever_term
+        static_acc = _lever_terms(rates, time, s_start, lever)
         static_mag = np.tile(nom[nav.N_BM:nav.N_BM + 3], (s_end + 1 - s_start, 1))
         span = slice(s_start, s_end + 1)
         a = self.axis[s_start:s_end + 1]
@@ -1159,25 +1153,33 @@ def _carried_means(nom, time, accel, mag, gyro, valid_acc, valid_m, s_start, s_e
     accel_bias = nom[nav.N_BA:nav.N_BA + 3]
     mag_bias = nom[nav.N_BM:nav.N_BM + 3]
     rates, attitudes = _gyro_carried(nom, gyro, time, s_start, s_end)
-    zero = np.zeros(3)
-    lever_term = np.empty(3)
+    lever_terms = _lever_terms(rates, time, s_start, lever)
     force_sum, field_sum = np.zeros(3), np.zeros(3)
     n_force = n_field = 0
     for i in range(s_start, s_end):
-        w = rates[i - s_start]
         C = attitudes[i - s_start]
         if valid_acc[i]:
-            lo, hi = max(i - 1, s_start), i + 1
-            w_dot = (rates[hi - s_start] - rates[lo - s_start]) / (time[hi] - time[lo])
-            # the specific force at the lever arm of a body whose origin does not accelerate
-            specific_force_into(zero, w, zero, w_dot, lever, zero, lever_term)
-            force_sum += C.T @ (accel[i] - accel_bias - lever_term)
+            force_sum += C.T @ (accel[i] - accel_bias - lever_terms[i - s_start])
             n_force += 1
         if valid_m[i]:
             field_sum += C.T @ (mag[i] - mag_bias)
             n_field += 1
     with np.errstate(invalid="ignore", divide="ignore"):
         return force_sum / n_force, field_sum / n_field, n_force, n_field
+
+
+def _lever_terms(rates, time, s_start, lever):
+    """The specific force at ``lever`` (body axes) of a body whose origin does not accelerate,
+    ``w x (w x r) + w' x r``, for each row of ``rates`` (the samples from ``s_start``; ``w'`` by
+    central differences, one-sided at the ends)."""
+    n = rates.shape[0]
+    zero = np.zeros(3)
+    terms = np.empty((n, 3))
+    for j in range(n):
+        lo, hi = max(j - 1, 0), min(j + 1, n - 1)
+        w_dot = (rates[hi] - rates[lo]) / (time[s_start + hi] - time[s_start + lo])
+        specific_force_into(zero, rates[j], zero, w_dot, lever, zero, terms[j])
+    return terms
 
 
 def _gyro_carried(nom, gyro, time, s_start, s_end):
