@@ -15,6 +15,7 @@ from scipy import signal
 from sensorfish.estimation import FilterSettings, accuracy, consistency, read_truth_csv, reconstruct
 from sensorfish.estimation import navigation as nav
 from sensorfish.estimation.attitude import rotate_body, skew
+from sensorfish.estimation.saturation import spin_frequency
 from sensorfish.estimation.reconstruction import (_Spin, _bridge_lost_attitude, _gyro_carried, _turn_sd_deg,
                                                   _turned, _window_alignment)
 from sensorfish.events.detect import detect_events
@@ -214,7 +215,10 @@ def test_the_turn_is_measured_during_a_readable_spin():
     n = t.shape[0] - 1
     axis = np.zeros(n + 1, dtype=np.int64)
     valid = np.ones(n + 1, dtype=bool)
-    spin = _Spin(SimpleNamespace(metadata={}, sample_rate_hz=2048.0), load_profile(), t, accel, mag, axis, valid, valid)
+    # the spin frequency as the fill reads it from the magnetometer (saturation.fill_clipped_rates)
+    spin_hz = spin_frequency(t, mag[:, 1] + 1j * mag[:, 2])
+    spin = _Spin(SimpleNamespace(metadata={}, sample_rate_hz=2048.0), load_profile(), accel, mag, axis, spin_hz,
+                 valid, valid)
     assert spin.readable[20:-20].all()
     # the field turns in body axes at the spin, give or take the transverse rates' share
     assert np.mean(spin.spin_hz[20:-20]) == pytest.approx(-60.0 / (2.0 * np.pi), rel=0.05)

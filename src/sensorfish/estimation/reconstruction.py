@@ -34,7 +34,7 @@ from . import navigation as nav
 from .attitude import rotate_body, rotation_vector_from_matrix, triad
 from .baselines import model_only, strapdown
 from .kalman import error_state_rts
-from .saturation import clipped_axes, fill_clipped_rates, lowpass_response, runs, spin_frequency
+from .saturation import clipped_axes, fill_clipped_rates, lowpass_response, runs
 from .metrics import inertial_velocity
 
 
@@ -442,7 +442,7 @@ def reconstruct(recording, field, release, *, body=None, fluid=None, settings: F
     gyro = np.ascontiguousarray(recording.gyro, dtype=float)
     if not np.all(np.isfinite(gyro[s0:])):
         raise InputError("recording gyro has non-finite samples after release: the attitude cannot be propagated")
-    gyro_filled, filled_axes, unknown_rate = _clipped_gyro(recording, gyro, flags, use_mag, profile)
+    gyro_filled, filled_axes, unknown_rate, spin_hz = _clipped_gyro(recording, gyro, flags, use_mag, profile)
     filled = filled_axes.any(axis=1)
     rate_var = np.where(unknown_rate, settings.clipped_rate_sd**2, np.where(filled, settings.filled_rate_sd**2, 0.0))
     # the magnetometer was read for the rate; spinning faster than the sensor filters pass
@@ -456,7 +456,7 @@ def reconstruct(recording, field, release, *, body=None, fluid=None, settings: F
     valid_m &= ~filled
     valid_acc &= ~filled
     accel = np.ascontiguousarray(np.nan_to_num(recording.accel), dtype=float)
-    spin = (_Spin(recording, profile, time_s, accel, mag, axis, spin_valid_acc, spin_valid_m)
+    spin = (_Spin(recording, profile, accel, mag, axis, spin_hz, spin_valid_acc, spin_valid_m)
             if use_mag and filled.any() else None)
     pressure = np.ascontiguousarray(np.nan_to_num(recording.pressure), dtype=float)
     impact_intervals = [(float(a), float(b)) for a, b in impacts]
@@ -570,38 +570,35 @@ def reconstruct(recording, field, release, *, body=None, fluid=None, settings: F
             strikes.predict(k_pre, nom, omega, P, trial)
         return local + _run_resumed(from_start, arrays, local, n - local, nom, P)
 
-    def turn_for(kb, n_window, scratch):
-        posts = scratch["nom_post"][[0, -1]]
+    def window_turn(k_start, n_window, posts, P_posts, force, field_b, force_valid, field_valid, spin_axis):
+        """The correction measured over epochs [k_start, k_start + n_window) from their posts
+        (:func:`_window_alignment`) with its predicted sigma (:func:`_turn_sd_deg`), or None."""
         v_start, v_end = inertial_velocity(posts[:, nav.N_E:nav.N_E + 4], posts[:, nav.N_V:nav.N_V + 3])
-        turn = _window_alignment(posts[0], t_field, accel, mag, gyro_filled, valid_acc, valid_m, s0 + kb * M,
-                                 s0 + (kb + n_window) * M, v_start, v_end, inst.lever_a, inst.gravity, earth,
-                                 settings.realignment_min_force)
+        turn = _window_alignment(posts[0], t_field, force, field_b, gyro_filled, force_valid, field_valid,
+                                 s0 + k_start * M, s0 + (k_start + n_window) * M, v_start, v_end, inst.lever_a,
+                                 inst.gravity, earth, settings.realignment_min_force)
         if turn is not None:
-            span_s = epoch_time[kb + n_window] - epoch_time[kb]
-            turn["turn_sd_deg"] = _turn_sd_deg(posts, scratch["P_post"][[0, -1]], span_s, inst.gravity, earth, None)
+            span_s = epoch_time[k_start + n_window] - epoch_time[k_start]
+            turn["turn_sd_deg"] = _turn_sd_deg(posts, P_posts, span_s, inst.gravity, earth, spin_axis)
         return turn
+
+    def turn_for(kb, n_window, scratch):
+        return window_turn(kb, n_window, scratch["nom_post"][[0, -1]], scratch["P_post"][[0, -1]], accel, mag,
+                           valid_acc, valid_m, None)
 
     def spin_turn_for(ka, kb):
         """(epoch, turn) measured over the last readable stretch of the spin in [ka, kb), or None."""
-        if spin is None:
-            return None
-        found = spin.window(s0, M, ka, kb, settings.realignment_window_epochs, settings.realignment_min_epochs)
+        found = None if spin is None else spin.window(s0, M, ka, kb, settings.realignment_window_epochs,
+                                                      settings.realignment_min_epochs)
         if found is None:
             return None
         kw, n_window = found
         posts = out["nom_post"][[kw, kw + n_window]]
-        v_start, v_end = inertial_velocity(posts[:, nav.N_E:nav.N_E + 4], posts[:, nav.N_V:nav.N_V + 3])
-        s_start, s_end = s0 + kw * M, s0 + (kw + n_window) * M
-        force, field_b = spin.unfiltered(posts[0], t_field, gyro_filled, s_start, s_end, inst.lever_a)
-        turn = _window_alignment(posts[0], t_field, force, field_b, gyro_filled, spin.valid_acc, spin.valid_m,
-                                 s_start, s_end, v_start, v_end, inst.lever_a, inst.gravity, earth,
-                                 settings.realignment_min_force)
-        if turn is None:
-            return None
-        turn["turn_sd_deg"] = _turn_sd_deg(posts, out["P_post"][[kw, kw + n_window]],
-                                           epoch_time[kw + n_window] - epoch_time[kw], inst.gravity, earth,
-                                           int(spin.axis[s_start]))
-        return kw, dict(turn, during_spin=True)
+        force, field_b = spin.unfiltered(posts[0], t_field, gyro_filled, s0 + kw * M, s0 + (kw + n_window) * M,
+                                         inst.lever_a)
+        turn = window_turn(kw, n_window, posts, out["P_post"][[kw, kw + n_window]], force, field_b, spin.valid_acc,
+                           spin.valid_m, int(spin.axis[s0 + kw * M]))
+        return None if turn is None else (kw, dict(turn, during_spin=True))
 
     episodes = (_realignment_episodes(unknown_rate | filled | impact, unknown_rate, s0, M, E)
                 if use_mag and settings.realignment else [])
@@ -778,25 +775,32 @@ class _StrikeImpulses:
 def _clipped_gyro(recording, gyro, flags, use_mag, profile):
     """Gyro with clipped axes reconstructed from the magnetometer where it can be (saturation.py).
 
-    Returns ``(rates, filled, unknown)``: the rates, the (n x 3) mask of the axes replaced, and the
-    samples with an axis at full scale that was not replaced (or flagged saturated), whose rate
-    beyond full scale nothing measured. A blade strike's impulse clips the two short axes for a
-    few milliseconds inside the long axis's spin: those samples are both.
+    Returns ``(rates, filled, unknown, spin_hz)``: the rates, the (n x 3) mask of the axes
+    replaced, the samples with an axis at full scale that was not replaced (or flagged saturated),
+    whose rate beyond full scale nothing measured, and the spin frequency the fill read at each
+    filled sample (inf elsewhere). A blade strike's impulse clips the two short axes for a few
+    milliseconds inside the long axis's spin: those samples are both.
     """
     meta = recording.metadata
     span = _metadata_vector(meta, "gyroscope_range_si", 2)
     full_scale = float(np.max(np.abs(span))) if span is not None else profile.gyroscope.range_max
     clipped = clipped_axes(gyro, full_scale)
     flagged = (flags & FLAG_GYRO_SATURATED) != 0
+    spin_hz = np.full(gyro.shape[0], np.inf)
     if not (use_mag and clipped.any()):
-        return gyro, np.zeros(gyro.shape, dtype=bool), clipped.any(axis=1) | flagged
-    bandwidth = float(meta.get("magnetometer_bandwidth_hz", profile.magnetometer.bandwidth_hz))
-    gyro_bandwidth = float(meta.get("gyroscope_bandwidth_hz", profile.gyroscope.bandwidth_hz))
-    rates, filled = fill_clipped_rates(recording.time_s, gyro, clipped, recording.magnetometer, bandwidth,
-                                       profile.filter_order, recording.sample_rate_hz * profile.oversample,
-                                       gyro_bandwidth_hz=gyro_bandwidth)
+        return gyro, np.zeros(gyro.shape, dtype=bool), clipped.any(axis=1) | flagged, spin_hz
+    rates, filled = fill_clipped_rates(recording.time_s, gyro, clipped, recording.magnetometer,
+                                       _bandwidth(recording, profile, "magnetometer"), profile.filter_order,
+                                       recording.sample_rate_hz * profile.oversample,
+                                       gyro_bandwidth_hz=_bandwidth(recording, profile, "gyroscope"),
+                                       spin_hz_out=spin_hz)
     unknown = (clipped & ~filled).any(axis=1) | (flagged & ~filled.any(axis=1))
-    return np.ascontiguousarray(rates), filled, unknown
+    return np.ascontiguousarray(rates), filled, unknown, spin_hz
+
+
+def _bandwidth(recording, profile, sensor):
+    """A sensor's anti-alias bandwidth (Hz): the recording's metadata, else the device profile's."""
+    return float(recording.metadata.get(f"{sensor}_bandwidth_hz", getattr(profile, sensor).bandwidth_hz))
 
 
 def _parameters(settings: FilterSettings, inst: _Instrument, field, use_mag: bool) -> np.ndarray:
@@ -1003,6 +1007,8 @@ def _bridge_lost_attitude(nominal, episodes, unknown_rate, gyro, time, s0, M):
         s_start, s_end = s0 + k_lost * M, s0 + ka * M
         _, carried = _gyro_carried(nominal[k_lost], gyro, time, s_start, s_end)
         C_end = rotation_matrix(np.ascontiguousarray(nominal[ka, nav.N_E:nav.N_E + 4]))
+        # scipy's logarithm, not attitude.rotation_vector_from_matrix: a spin-up's rotation nothing
+        # measured can reach 180 degrees, where the latter divides by sin(angle)
         psi = Rotation.from_matrix(carried[-1].T @ C_end).as_rotvec()
         unknown = np.cumsum(unknown_rate[s_start:s_end])
         for k in range(k_lost + 1, ka):
@@ -1050,46 +1056,32 @@ class _Spin:
     (benchmarks/RESULTS.md, round 10). The vectors fixed in inertial axes (gravity and the flow's
     acceleration, the Earth's field) turn in body axes at the spin frequency, and each sensor's
     anti-alias filter lags them (the magnetometer's 100 Hz four-pole filter by 15 deg at 10 Hz):
-    the transverse pair of each is divided by its filter's response at the spin frequency (read
-    from the magnetometer's angle, :func:`saturation.spin_frequency`) before the window's means.
-    Only samples slower than half the magnetometer's bandwidth are used (its gain within 0.3 %).
+    the transverse pair of each is divided by its filter's response at the spin frequency (the
+    one the fill read from the magnetometer's angle, :func:`saturation.fill_clipped_rates`) before
+    the window's means. Only samples slower than half the magnetometer's bandwidth are used (its
+    gain within 0.3 %).
     """
 
-    smoothing = 17  # samples of the spin frequency's Savitzky-Golay derivative, as the fill's
-
-    def __init__(self, recording, profile, time_s, accel, mag, axis, valid_acc, valid_m):
-        meta = recording.metadata
+    def __init__(self, recording, profile, accel, mag, axis, spin_hz, valid_acc, valid_m):
         self.order = profile.filter_order
         self.filter_rate = recording.sample_rate_hz * profile.oversample
-        self.bandwidth_acc = float(meta.get("accelerometer_bandwidth_hz", profile.accelerometer.bandwidth_hz))
-        self.bandwidth_mag = float(meta.get("magnetometer_bandwidth_hz", profile.magnetometer.bandwidth_hz))
-        self.accel, self.mag, self.axis = accel, mag, axis
+        self.bandwidth_acc = _bandwidth(recording, profile, "accelerometer")
+        self.bandwidth_mag = _bandwidth(recording, profile, "magnetometer")
+        self.accel, self.mag, self.axis, self.spin_hz = accel, mag, axis, spin_hz
         self.valid_acc, self.valid_m = valid_acc, valid_m
-        self.spin_hz = np.full(time_s.shape[0], np.inf)
-        for a in range(3):
-            b, c = (a + 1) % 3, (a + 2) % 3
-            for start, stop in runs(axis == a):
-                if stop - start > self.smoothing:
-                    pair = mag[start:stop, b] + 1j * mag[start:stop, c]
-                    self.spin_hz[start:stop] = spin_frequency(time_s[start:stop], pair, self.smoothing)
         self.readable = axis >= 0
         if self.bandwidth_mag > 0:
             self.readable &= np.abs(self.spin_hz) < 0.5 * self.bandwidth_mag
 
     def window(self, s0, M, ka, kb, n_max, n_min):
-        """(kw, n): the last run of up to ``n_max`` whole epochs in [ka, kb) whose samples spin
-        readably about one axis; None if it is shorter than ``n_min``."""
-        k_end = kb
-        while k_end - ka >= n_min:
-            kw = k_end
-            while kw > ka and k_end - kw < n_max:
-                span = slice(s0 + (kw - 1) * M, s0 + kw * M + 1)
-                if not (self.readable[span].all() and (self.axis[span] == self.axis[s0 + k_end * M - 1]).all()):
-                    break
-                kw -= 1
-            if k_end - kw >= n_min:
-                return kw, k_end - kw
-            k_end = kw - 1 if kw < k_end else k_end - 1
+        """(kw, n): the last ``n_max`` epochs (or fewer) of the last run of at least ``n_min`` epoch
+        intervals in [ka, kb) whose samples all spin readably about one axis; None if there is none."""
+        usable = [self.readable[s0 + k * M:s0 + (k + 1) * M + 1].all()
+                  and np.unique(self.axis[s0 + k * M:s0 + (k + 1) * M + 1]).size == 1 for k in range(ka, kb)]
+        for start, stop in reversed(runs(usable)):
+            if stop - start >= n_min:
+                n = min(n_max, stop - start)
+                return ka + stop - n, n
         return None
 
     def unfiltered(self, nom, time, gyro, s_start, s_end, lever):

@@ -78,18 +78,20 @@ def runs(mask):
 
 
 def fill_clipped_rates(time_s, gyro, clipped, reference, bandwidth_hz, order, filter_rate_hz,
-                       margin=64, pad=32, smoothing=17, min_projection=0.2, gyro_bandwidth_hz=0.0):
+                       margin=64, pad=32, smoothing=17, min_projection=0.2, gyro_bandwidth_hz=0.0, spin_hz_out=None):
     """Gyro samples with each clipped axis replaced by the rate the reference vector turns at.
 
     ``reference`` (n x 3, body axes) is an inertially fixed vector as the device measured
     it (the magnetometer); ``bandwidth_hz``, ``order`` and ``filter_rate_hz`` describe its
     anti-alias filter, ``gyro_bandwidth_hz`` the gyro's (same order and rate; 0: no
-    correction of the unclipped axes, module docstring). ``clipped`` is the (n x 3) mask of :func:`clipped_axes`. The spin
-    frequency used for the filter correction is the measured angle's Savitzky-Golay
-    derivative over ``smoothing`` samples. Each run is widened by ``pad`` samples on either
-    side (the gyro's filter transient; runs that then overlap are one) and read from ``margin`` samples either side. A run whose projection on the plane normal to
-    the clipped axis is below ``min_projection`` of the field's magnitude (the field nearly
-    along the spin axis: no angle to read) or has non-finite samples is left clipped.
+    correction of the unclipped axes, module docstring). ``clipped`` is the (n x 3) mask of
+    :func:`clipped_axes`. The spin frequency used for the filter correction is the measured
+    angle's Savitzky-Golay derivative over ``smoothing`` samples (:func:`spin_frequency`); where
+    ``spin_hz_out`` (n) is given, it receives that frequency at the samples filled. Each run is
+    widened by ``pad`` samples on either side (the gyro's filter transient; runs that then overlap
+    are one) and read from ``margin`` samples either side. A run whose projection on the plane
+    normal to the clipped axis is below ``min_projection`` of the field's magnitude (the field
+    nearly along the spin axis: no angle to read) or has non-finite samples is left clipped.
     Returns ``(rates, filled)``: the rates (n x 3) and the (n x 3) mask of the axes replaced.
     """
     time_s = np.asarray(time_s, float)
@@ -134,4 +136,6 @@ def fill_clipped_rates(time_s, gyro, clipped, reference, bandwidth_hz, order, fi
             w_a = -np.gradient(theta, t) + coupling
             rates[start:stop, a] = w_a[start - lo:stop - lo]
             filled[start:stop, a] = True
+            if spin_hz_out is not None:
+                spin_hz_out[start:stop] = spin_hz[start - lo:stop - lo]
     return rates, filled

@@ -1055,11 +1055,12 @@ def contact_impulses(body, field, probes, state0, t0, t1, dt, restitution, frict
     deepest one, if it closes, once a step (steps of ~25 us), where the tracker takes the deepest
     closing probe within a touch band, up to four a step (steps of up to a millisecond). The
     tracker's selection, shared, was measured in the reconstruction (benchmarks/RESULTS.md round
-    10): neutral over 90 strike passages but ``kaplan_scrape`` 0.26 -> 0.70 m. Over the tens of milliseconds of a detected impact Euler's error is
-    far below the centimetres to which a filter's state is known. Each contact's velocity change
-    of the body's origin (inertial axes) is added to ``dv_out[i]`` (n x 3), ``i`` the first of
-    the increasing ``times`` at or after it (the last row if none), so that a sliding contact's
-    many small impulses fall where they act. Returns the first contact's time, or NaN if none.
+    10): neutral over 90 strike passages but ``kaplan_scrape`` 0.26 -> 0.70 m. Over the tens of
+    milliseconds of a detected impact Euler's error is far below the centimetres to which a
+    filter's state is known. Each contact's velocity change of the body's origin (inertial axes)
+    is added to ``dv_out[i]`` (n x 3), ``i`` the first of the increasing ``times`` at or after it
+    (the last row if none), so that a sliding contact's many small impulses fall where they act.
+    Returns the first contact's time, or NaN if none.
     """
     state = state0.copy()
     deriv = np.empty(STATE_SIZE)
