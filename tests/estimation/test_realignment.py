@@ -312,15 +312,16 @@ def test_the_strike_impulse_from_the_contact_law_keeps_the_position(name, bound,
 
 
 @pytest.mark.parametrize("name", ("kaplan_strike", pytest.param("kaplan_strikes_saturated", marks=pytest.mark.xfail(
-    strict=True, reason="issue 6: the long axis is 18.2 deg rms off through this passage's spin (1.8 before the "
-    "strike impulses, 9.4 with them, 18.2 since its re-alignment is measured during the spin, round 10), while its "
-    "position went from 2.93 to 0.21 m"))))
+    strict=True, reason="issue 6: the long axis is 15.9 deg rms off through this passage's spin (1.8 before the "
+    "strike impulses, 9.4 with them, 18.2 since its re-alignment is measured during the spin, round 10; 15.9 with "
+    "the roll read about the hard iron, round 11), while its position went from 2.93 to 0.26 m"))))
 def test_the_long_axis_is_held_through_the_spin(name):
     """While the gyro's long axis is clipped (1.7 s at up to 30 000 deg/s after the strike) the
     spin axis's accelerometer and magnetometer readings, which the spin does not turn, are
     compared with the model. The long axis's pointing error over the spin (from 0.2 s after
     it starts): measured 2.7 and 1.8 degrees (2.3 and 9.4 since the strike impulses, 1.8 and 18.2 since the
-    re-alignment is measured during the spin); 4.6 and 4.7 without them (and without the tumble
+    re-alignment is measured during the spin, 0.9 and 15.9 since the roll is read about the magnetometer's
+    hard iron); 4.6 and 4.7 without them (and without the tumble
     read through the gyro's filter, saturation.py)."""
     rec, truth, _ = _strike_passage(name)
     # one update an epoch through most of the spin's ~100 epochs, counted in its own one-degree group

@@ -6,7 +6,7 @@ import numpy as np
 from scipy import signal
 
 from sensorfish.estimation.attitude import rotate_body
-from sensorfish.estimation.saturation import clipped_axes, fill_clipped_rates, lowpass_response
+from sensorfish.estimation.saturation import clipped_axes, fill_clipped_rates, lowpass_response, spin_centre
 from sensorfish.physics.rotation import rotation_matrix
 from sensorfish.sensors.recording import FLAG_GYRO_SATURATED
 
@@ -35,11 +35,13 @@ def _device(signal_fine, bandwidth):
     return out[::OVERSAMPLE]
 
 
-def spin_case(spin=500.0, transverse=1.5, duration=0.6, start=0.1, stop=0.5, tumble=0.0):
+def spin_case(spin=500.0, transverse=1.5, duration=0.6, start=0.1, stop=0.5, tumble=0.0, hard_iron=None, gain=None):
     """A probe spun about its long axis far past full scale by a strike, then stopped.
 
     ``tumble`` (rad/s) adds a transverse rate fixed in inertial axes during the spin, as
-    Euler's equations give a slender body: in body axes it turns at ``-spin``.
+    Euler's equations give a slender body: in body axes it turns at ``-spin``. The
+    magnetometer reads ``gain @ field + hard_iron`` (T, body axes) before its filter, as the
+    instrument model's front end does.
     """
     n = int(duration * FS * OVERSAMPLE) + 1
     t = np.arange(n) / (FS * OVERSAMPLE)
@@ -62,18 +64,30 @@ def spin_case(spin=500.0, transverse=1.5, duration=0.6, start=0.1, stop=0.5, tum
             rotate_body(e, np.ascontiguousarray(omega[i] / (FS * OVERSAMPLE)), nxt)
             e = nxt.copy()
     gyro = np.clip(_device(omega, 256.0), -FULL_SCALE, FULL_SCALE)
+    if gain is not None:
+        field = field @ np.asarray(gain).T
+    if hard_iron is not None:
+        field = field + np.asarray(hard_iron)
     mag = _device(field, 100.0)
     return t[::OVERSAMPLE], gyro, mag, quats[::OVERSAMPLE]
 
 
-def _final_attitude_error_deg(time_s, rates, quats):
+def _attitude_errors_deg(time_s, rates, quats):
+    """The attitude integrated from the truth's first by ``rates``, against the truth, at every sample."""
     e = quats[0].copy()
     nxt = np.empty(4)
-    for i in range(time_s.shape[0] - 1):
-        rotate_body(e, np.ascontiguousarray(0.5 * (rates[i] + rates[i + 1]) * (time_s[i + 1] - time_s[i])), nxt)
-        e = nxt.copy()
-    R = rotation_matrix(e) @ rotation_matrix(np.ascontiguousarray(quats[-1])).T
-    return np.degrees(np.arccos(np.clip((np.trace(R) - 1.0) / 2.0, -1.0, 1.0)))
+    errors = np.empty(time_s.shape[0])
+    for i in range(time_s.shape[0]):
+        R = rotation_matrix(e) @ rotation_matrix(np.ascontiguousarray(quats[i])).T
+        errors[i] = np.degrees(np.arccos(np.clip((np.trace(R) - 1.0) / 2.0, -1.0, 1.0)))
+        if i + 1 < time_s.shape[0]:
+            rotate_body(e, np.ascontiguousarray(0.5 * (rates[i] + rates[i + 1]) * (time_s[i + 1] - time_s[i])), nxt)
+            e = nxt.copy()
+    return errors
+
+
+def _final_attitude_error_deg(time_s, rates, quats):
+    return _attitude_errors_deg(time_s, rates, quats)[-1]
 
 
 def test_spin_past_full_scale_is_recovered_from_the_magnetometer():
@@ -105,6 +119,40 @@ def test_a_spin_whose_clip_is_broken_by_the_impulse_is_read_whole():
     rates, filled = fill_clipped_rates(time_s, gyro, clipped, mag, 100.0, ORDER, FS * OVERSAMPLE)
     assert filled[clipped[:, 0], 0].all() and filled[gap, 0].all()
     assert _final_attitude_error_deg(time_s, rates, quats) < 2.0
+
+
+# the default device's residual hard iron (seed 3) and a gain with scale and misalignment errors of its class
+HARD_IRON = np.array([1.82e-6, -1.73e-6, 2.62e-6])
+GAIN = np.array([[1.02, 0.010, -0.006], [-0.008, 0.99, 0.007], [0.005, -0.009, 1.015]])
+
+
+def test_the_hard_iron_across_the_spin_axis_is_the_centre_of_the_readings():
+    """Spun about x, the readings lie on the sphere |m - b| = |B| whatever the tumble does to the
+    axis: its centre is the hard iron across the axis (to 0.1 uT here, against 3.1 uT), where the
+    mean of the transverse pair is off by the tumble's share of the field."""
+    time_s, gyro, mag, _ = spin_case(spin=150.0, tumble=6.0, hard_iron=HARD_IRON, gain=GAIN)
+    spinning = (time_s > 0.12) & (time_s < 0.48)
+    centre = spin_centre(mag[spinning], 0)
+    assert abs(centre - complex(HARD_IRON[1], HARD_IRON[2])) < 0.1e-6
+    pair_mean = np.mean(mag[spinning, 1] + 1j * mag[spinning, 2])
+    assert abs(pair_mean - complex(HARD_IRON[1], HARD_IRON[2])) > 0.5e-6  # measured 1.0 uT (0.03 uT the centre)
+    # an arc is no circle: under two turns there is no centre to read
+    assert spin_centre(mag[spinning][:80], 0) == 0
+
+
+def test_the_roll_is_read_about_the_hard_iron():
+    """About the origin, the transverse pair's angle wobbles once a turn by |b| / |B_perp| (3.1 uT
+    against 45 uT here: +-4 deg of roll, +-10 rad/s at 150 rad/s); about the hard iron it does not."""
+    time_s, gyro, mag, quats = spin_case(spin=150.0, hard_iron=HARD_IRON)
+    spinning = (time_s > 0.12) & (time_s < 0.48)
+    z = mag[spinning, 1] + 1j * mag[spinning, 2]
+    wobble = np.unwrap(np.angle(z)) - np.unwrap(np.angle(z - complex(HARD_IRON[1], HARD_IRON[2])))
+    assert np.degrees(np.ptp(wobble)) > 7.0
+    clipped = clipped_axes(gyro, FULL_SCALE)
+    rates, filled = fill_clipped_rates(time_s, gyro, clipped, mag, 100.0, ORDER, FS * OVERSAMPLE)
+    assert filled[clipped[:, 0], 0].all()
+    # measured 0.24 deg, 7.1 deg with the angle read about the origin
+    assert np.max(_attitude_errors_deg(time_s, rates, quats)[spinning]) < 0.7
 
 
 def test_the_tumble_is_read_through_the_gyro_filter():

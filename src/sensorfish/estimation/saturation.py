@@ -11,7 +11,9 @@ projection on the plane normal to ``a`` and ``rho^2 = b_b^2 + b_c^2``,
     w_a = -d(theta)/dt + b_a (w_b b_b + w_c b_c) / rho^2
 
 (rigid-body kinematics; the second term takes the rotation about the unclipped axes out
-of ``theta``). The magnetometer's anti-alias filter, a Butterworth low-pass of the device
+of ``theta``). The magnetometer adds the housing's hard iron, fixed in body axes: the angle is
+read about it (:func:`spin_centre`, fitted over the spin itself), not about the origin, about
+which it wobbles once a turn by up to ``|bias| / |projection|``. The magnetometer's anti-alias filter, a Butterworth low-pass of the device
 profile's order at the channel's bandwidth run at the oversampled rate
 (:mod:`sensorfish.sensors.instrument`), turns a spinning field ``z = b_b + i b_c``
 rotating at the signed frequency ``f`` into ``H(f) z``: at 85 Hz against a 100 Hz corner
@@ -71,6 +73,36 @@ def spin_frequency(time_s, pair, smoothing=17):
     return signal.savgol_filter(np.unwrap(np.angle(pair)), smoothing, 2, deriv=1, delta=dt) / (2.0 * np.pi)
 
 
+def spin_centre(field, axis, min_turns=2.0):
+    """The hard iron across ``axis`` (complex, ``b_b + i b_c``) of a magnetometer spun about it.
+
+    A magnetometer reads the Earth's field plus the housing's hard iron, fixed in body axes:
+    spinning, the transverse pair turns about that bias, not about the origin, and the angle read
+    about the origin wobbles once per turn by up to ``|bias| / |projection|`` (3.4 uT against
+    49 uT: +-4 deg of roll, +-9 rad/s at 150 rad/s). Whatever the spin axis does meanwhile
+    (coning, the tumble that moves it), ``|m - b| = |B|``: the bias is the centre of the sphere
+    the readings ``field`` (n x 3) lie on, a linear least-squares fit (Kasa's, radius free so that
+    a scale error does not pull it). The axial part is undetermined where the readings keep one
+    axial value (the plain spin: a circle), which the minimum-norm solution leaves out of the
+    transverse pair. Fewer than ``min_turns`` turns of the pair about the centre give 0: an arc
+    does not fix a centre. Measured on the 90 synthetic strike passages of the benchmark's two
+    sets (76 spins read): 0.08 uT rms and 0.4 uT at most from the instrument model's hard iron.
+    """
+    field = np.asarray(field, float)
+    b, c = (axis + 1) % 3, (axis + 2) % 3
+    if field.shape[0] < 8 or not np.all(np.isfinite(field)):
+        return 0.0 + 0.0j
+    scale = float(np.max(np.abs(field))) or 1.0
+    unit = field / scale  # conditioning: tesla squared is ~1e-9
+    design = np.column_stack([2.0 * unit, np.ones(unit.shape[0])])
+    solution, *_ = np.linalg.lstsq(design, np.sum(unit * unit, axis=1), rcond=1e-6)
+    centre = complex(solution[b], solution[c]) * scale
+    pair = field[:, b] + 1j * field[:, c] - centre
+    if np.sum(np.abs(np.diff(np.unwrap(np.angle(pair))))) < 2.0 * np.pi * min_turns:
+        return 0.0 + 0.0j
+    return centre
+
+
 def runs(mask):
     """(start, stop) index pairs of the runs of True in a boolean sequence."""
     edges = np.flatnonzero(np.diff(np.r_[0, np.asarray(mask).astype(np.int8), 0]))
@@ -120,7 +152,12 @@ def fill_clipped_rates(time_s, gyro, clipped, reference, bandwidth_hz, order, fi
             magnitude = np.linalg.norm(window, axis=1)
             if np.median(np.abs(z[start - lo:stop - lo]) / magnitude[start - lo:stop - lo]) < min_projection:
                 continue
+            # the hard iron across the axis does not turn: the angle is read about it (spin_centre),
+            # fitted where the filter passes the turning field whole (at 160 Hz it is a fifth of it)
             t = time_s[lo:hi]
+            passed = np.abs(spin_frequency(t, z, smoothing)) < 0.5 * bandwidth_hz if bandwidth_hz > 0 else np.ones(z.shape, bool)
+            passed[:start - lo] = passed[stop - lo:] = False
+            z = z - spin_centre(window[passed], a)
             spin_hz = spin_frequency(t, z, smoothing)
             z_true = z / lowpass_response(spin_hz, bandwidth_hz, order, filter_rate_hz)
             theta = np.unwrap(np.angle(z_true))
