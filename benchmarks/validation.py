@@ -1224,8 +1224,12 @@ diagnosis):
   roll-friction laws gave 1.1-1.17x. The speed-up per step
   against the reference engine is 540-1740x (target 300x met), passive tracers 2.5-4.6e6
   steps/s (target 2.5e6 met).
-* **Reconstruction accuracy** (`RESULTS.md`, "Reconstruction"): position < 0.25 m and attitude
-  < 3 deg are met on passages without strikes; "one third of the better baseline" is not: over
+* **Reconstruction accuracy** (`RESULTS.md`, "Reconstruction"): position < 0.25 m is met on
+  passages without strikes, attitude < 3 deg on the two Kaplan ones but not on the short
+  `spillway_plunge` and `strong_shear` (0.26 and 0.37 s in the field: 5.1 and 3.9 deg, their
+  strapdown baselines 5.5 and 4.0; the start attitude rests on the accelerometer's bias, 1.06
+  m/s^2 on z for this device draw, which so short a passage does not resolve; both 100 % inside
+  2 sigma, under-confident); "one third of the better baseline" is not: over
   twelve Kaplan passages with fresh CFD errors the median smoother is 0.9 of the model-only
   baseline at 0.2 m/s and 8 m and 0.4-0.6 of it at 0.3-0.5 m/s and 4 m, 0-3 of 12 meeting every
   target (`bench_reconstruct.py --ensemble 12`, round 7; the asserted bench passage is 0.060 m
@@ -1236,15 +1240,16 @@ diagnosis):
   under-confident (99.0 % inside 2 sigma, round 7). Through saturating blade strikes the attitude
   now comes back after the strike (re-alignment about the Earth's field, a solid constraint and
   the spin axis's readings through the spin, the re-alignment measured during the spin where
-  that is better known, the spin-up bridged: 5-27 deg, was 22-134 deg; 68-99 % inside 2 sigma;
-  median 6.9 deg over 37 strike passages, `bench_reconstruct.py --strikes 60`, and 8.4 deg over 53
-  held out, against 3 deg: the turn about the Earth's field rests on the accelerometer bias
-  against gravity's 3.7 m/s^2 normal to it, or on the velocity change over a window in the spin,
-  round 10), and the velocity
+  that is better known, the spin-up bridged, the roll through the spin read about the
+  magnetometer's hard iron: 3-25 deg, was 22-134 deg; 58-99 % inside 2 sigma; median 7.1 deg over
+  37 strike passages, `bench_reconstruct.py --strikes 60`, and 7.6 deg over 53 held out, against
+  3 deg: the turn about the Earth's field rests on the accelerometer bias against gravity's 3.7
+  m/s^2 normal to it, or on the velocity change over a window in the spin, rounds 10-11), and the velocity
   change lost in the clipped accelerometer samples is now predicted from the tracker's contact law
   and chosen by a hypothesis test on the filter's innovations (round 9), but the position still
-  misses 0.25 m on about half the strike passages (0.04-0.61 m on the bundled ones; median 0.21 m
-  over the 37 and 0.28 m over 53 held-out passages, was 0.50 / 0.60 m).
+  misses 0.25 m on about half the strike passages (0.04-0.66 m on the bundled ones; median 0.25 m
+  over the 37 and 0.34 m over 53 held-out passages, was 0.50 / 0.60 m; 0.21 / 0.28 m in round 10,
+  paired 0.99 / 1.01 since: passages with near-equal strike hypotheses shuffle).
 * **Event detection on the synthetic deployments** (`RESULTS.md`, `score_field_data.py`): the
   precision/recall and timing targets are met (strike, scrape, shear, nadir 1.00/1.00; strike peak
   time <= 1.95 ms), with two caveats: the truth's "resolvable" rule applies the detector's own
