@@ -1227,9 +1227,10 @@ diagnosis):
 * **Reconstruction accuracy** (`RESULTS.md`, "Reconstruction"): position < 0.25 m is met on
   passages without strikes, attitude < 3 deg on the two Kaplan ones but not on the short
   `spillway_plunge` and `strong_shear` (0.26 and 0.37 s in the field: 5.1 and 3.9 deg, their
-  strapdown baselines 5.5 and 4.0; the start attitude rests on the accelerometer's bias, 1.06
-  m/s^2 on z for this device draw, which so short a passage does not resolve; both 100 % inside
-  2 sigma, under-confident); "one third of the better baseline" is not: over
+  strapdown baselines 5.5 and 4.0: the start attitude rests on the sensors' residual biases,
+  which so short a passage does not resolve; with the magnetometer's hard iron, 3 uT for this
+  device draw, taken out of the recording they are 0.8 and 0.8 deg; both 100 % inside 2 sigma,
+  under-confident); "one third of the better baseline" is not: over
   twelve Kaplan passages with fresh CFD errors the median smoother is 0.9 of the model-only
   baseline at 0.2 m/s and 8 m and 0.4-0.6 of it at 0.3-0.5 m/s and 4 m, 0-3 of 12 meeting every
   target (`bench_reconstruct.py --ensemble 12`, round 7; the asserted bench passage is 0.060 m
