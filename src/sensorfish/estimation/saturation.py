@@ -13,9 +13,9 @@ projection on the plane normal to ``a`` and ``rho^2 = b_b^2 + b_c^2``,
 (rigid-body kinematics; the second term takes the rotation about the unclipped axes out
 of ``theta``). The magnetometer adds the housing's hard iron, fixed in body axes: the angle is
 read about it (:func:`spin_centre`, fitted over the spin itself), not about the origin, about
-which it wobbles once a turn by up to ``|bias| / |projection|``. The magnetometer's anti-alias filter, a Butterworth low-pass of the device
-profile's order at the channel's bandwidth run at the oversampled rate
-(:mod:`sensorfish.sensors.instrument`), turns a spinning field ``z = b_b + i b_c``
+which it wobbles once a turn by up to ``|bias| / |projection|``. The magnetometer's
+anti-alias filter, a Butterworth low-pass of the device profile's order at the channel's
+bandwidth run at the oversampled rate (:mod:`sensorfish.sensors.instrument`), turns a spinning field ``z = b_b + i b_c``
 rotating at the signed frequency ``f`` into ``H(f) z``: at 85 Hz against a 100 Hz corner
 the projection lags by more than 150 degrees. Dividing by ``H(f)`` at the spin frequency
 (estimated from the measured angle) restores the angle, so that integrating ``w_a`` gives
@@ -78,8 +78,8 @@ def spin_centre(field, axis, min_turns=2.0):
 
     A magnetometer reads the Earth's field plus the housing's hard iron, fixed in body axes:
     spinning, the transverse pair turns about that bias, not about the origin, and the angle read
-    about the origin wobbles once per turn by up to ``|bias| / |projection|`` (3.4 uT against
-    49 uT: +-4 deg of roll, +-9 rad/s at 150 rad/s). Whatever the spin axis does meanwhile
+    about the origin wobbles once per turn by up to ``|bias| / |projection|`` (3.1 uT against
+    45-50 uT: +-4 deg of roll, +-9 rad/s at 150 rad/s). Whatever the spin axis does meanwhile
     (coning, the tumble that moves it), ``|m - b| = |B|``: the bias is the centre of the sphere
     the readings ``field`` (n x 3) lie on, a linear least-squares fit (Kasa's, radius free so that
     a scale error does not pull it). The axial part is undetermined where the readings keep one
@@ -155,7 +155,8 @@ def fill_clipped_rates(time_s, gyro, clipped, reference, bandwidth_hz, order, fi
             # the hard iron across the axis does not turn: the angle is read about it (spin_centre),
             # fitted where the filter passes the turning field whole (at 160 Hz it is a fifth of it)
             t = time_s[lo:hi]
-            passed = np.abs(spin_frequency(t, z, smoothing)) < 0.5 * bandwidth_hz if bandwidth_hz > 0 else np.ones(z.shape, bool)
+            passed = (np.abs(spin_frequency(t, z, smoothing)) < 0.5 * bandwidth_hz if bandwidth_hz > 0
+                      else np.ones(z.shape, dtype=bool))
             passed[:start - lo] = passed[stop - lo:] = False
             z = z - spin_centre(window[passed], a)
             spin_hz = spin_frequency(t, z, smoothing)
