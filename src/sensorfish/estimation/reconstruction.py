@@ -34,7 +34,7 @@ from . import navigation as nav
 from .attitude import rotate_body, rotation_vector_from_matrix, triad
 from .baselines import model_only, strapdown
 from .kalman import error_state_rts
-from .saturation import clipped_axes, fill_clipped_rates, lowpass_response, runs
+from .saturation import clipped_axes, fill_clipped_rates, lowpass_response, passes_whole, runs
 from .metrics import inertial_velocity
 
 
@@ -1058,8 +1058,8 @@ class _Spin:
     anti-alias filter lags them (the magnetometer's 100 Hz four-pole filter by 15 deg at 10 Hz):
     the transverse pair of each is divided by its filter's response at the spin frequency (the
     one the fill read from the magnetometer's angle, :func:`saturation.fill_clipped_rates`) before
-    the window's means. Only samples slower than half the magnetometer's bandwidth are used (its
-    gain within 0.3 %).
+    the window's means. Only samples whose turning field the magnetometer's filter passes nearly
+    whole are used (:func:`saturation.passes_whole`), as for the fill's hard iron.
     """
 
     def __init__(self, recording, profile, accel, mag, axis, spin_hz, valid_acc, valid_m):
@@ -1069,9 +1069,7 @@ class _Spin:
         self.bandwidth_mag = _bandwidth(recording, profile, "magnetometer")
         self.accel, self.mag, self.axis, self.spin_hz = accel, mag, axis, spin_hz
         self.valid_acc, self.valid_m = valid_acc, valid_m
-        self.readable = axis >= 0
-        if self.bandwidth_mag > 0:
-            self.readable &= np.abs(self.spin_hz) < 0.5 * self.bandwidth_mag
+        self.readable = (axis >= 0) & passes_whole(spin_hz, self.bandwidth_mag)
 
     def window(self, s0, M, ka, kb, n_max, n_min):
         """(kw, n): the last ``n_max`` epochs (or fewer) of the last run of at least ``n_min`` epoch
@@ -1089,7 +1087,7 @@ class _Spin:
         [s_start, s_end] divided by their filters' responses at the spin frequency; the static part
         in body axes (the lever arm's term from the gyro, ``nom``'s magnetometer bias) is not turned."""
         force, field_b = self.accel.copy(), self.mag.copy()
-        rates, _ = _gyro_carried(nom, gyro, time, s_start, s_end)
+        rates = _corrected_rates(nom, gyro, s_start, s_end)
         static_acc = _lever_terms(rates, time, s_start, lever)
         static_mag = np.tile(nom[nav.N_BM:nav.N_BM + 3], (s_end + 1 - s_start, 1))
         span = slice(s_start, s_end + 1)
@@ -1174,15 +1172,21 @@ def _lever_terms(rates, time, s_start, lever):
     return terms
 
 
-def _gyro_carried(nom, gyro, time, s_start, s_end):
-    """Body rates (corrected by ``nom``'s gyro bias and scale) and the attitude matrices carried
-    from ``nom`` by them alone (the filter's exact rotation step), at samples s_start .. s_end."""
+def _corrected_rates(nom, gyro, s_start, s_end):
+    """Body rates of samples s_start .. s_end, corrected by ``nom``'s gyro bias and scale."""
     rates = np.empty((s_end + 1 - s_start, 3))
+    for i in range(s_start, s_end + 1):
+        nav.corrected_rate(gyro[i], nom, rates[i - s_start])
+    return rates
+
+
+def _gyro_carried(nom, gyro, time, s_start, s_end):
+    """Body rates (:func:`_corrected_rates`) and the attitude matrices carried from ``nom`` by them
+    alone (the filter's exact rotation step), at samples s_start .. s_end."""
+    rates = _corrected_rates(nom, gyro, s_start, s_end)
     attitudes = np.empty((s_end + 1 - s_start, 3, 3))
     e = np.ascontiguousarray(nom[nav.N_E:nav.N_E + 4]).copy()
     e_next = np.empty(4)
-    for i in range(s_start, s_end + 1):
-        nav.corrected_rate(gyro[i], nom, rates[i - s_start])
     for i in range(s_start, s_end + 1):
         attitudes[i - s_start] = rotation_matrix(e)
         if i < s_end:

@@ -15,8 +15,9 @@ of ``theta``). The magnetometer adds the housing's hard iron, fixed in body axes
 read about it (:func:`spin_centre`, fitted over the spin itself), not about the origin, about
 which it wobbles once a turn by up to ``|bias| / |projection|``. The magnetometer's
 anti-alias filter, a Butterworth low-pass of the device profile's order at the channel's
-bandwidth run at the oversampled rate (:mod:`sensorfish.sensors.instrument`), turns a spinning field ``z = b_b + i b_c``
-rotating at the signed frequency ``f`` into ``H(f) z``: at 85 Hz against a 100 Hz corner
+bandwidth run at the oversampled rate (:mod:`sensorfish.sensors.instrument`), turns a spinning
+field ``z = b_b + i b_c`` rotating at the signed frequency ``f`` into ``H(f) z``: at 85 Hz
+against a 100 Hz corner
 the projection lags by more than 150 degrees. Dividing by ``H(f)`` at the spin frequency
 (estimated from the measured angle) restores the angle, so that integrating ``w_a`` gives
 the attitude rather than a lagged one. Integrated, ``-d(theta)/dt`` telescopes: the roll
@@ -71,6 +72,16 @@ def spin_frequency(time_s, pair, smoothing=17):
     angle over ``smoothing`` samples."""
     dt = np.median(np.diff(time_s))
     return signal.savgol_filter(np.unwrap(np.angle(pair)), smoothing, 2, deriv=1, delta=dt) / (2.0 * np.pi)
+
+
+def passes_whole(spin_hz, bandwidth_hz):
+    """Where a sensor's anti-alias filter passes a field turning at ``spin_hz`` nearly whole:
+    slower than half its corner (a four-pole Butterworth's gain within 0.3 %; ``bandwidth_hz <= 0``,
+    no filter: everywhere). At 160 Hz against a 100 Hz corner it passes a fifth of it."""
+    spin_hz = np.asarray(spin_hz, float)
+    if bandwidth_hz <= 0:
+        return np.ones(spin_hz.shape, dtype=bool)
+    return np.abs(spin_hz) < 0.5 * bandwidth_hz
 
 
 def spin_centre(field, axis, min_turns=2.0):
@@ -153,10 +164,9 @@ def fill_clipped_rates(time_s, gyro, clipped, reference, bandwidth_hz, order, fi
             if np.median(np.abs(z[start - lo:stop - lo]) / magnitude[start - lo:stop - lo]) < min_projection:
                 continue
             # the hard iron across the axis does not turn: the angle is read about it (spin_centre),
-            # fitted where the filter passes the turning field whole (at 160 Hz it is a fifth of it)
+            # fitted where the filter passes the turning field whole
             t = time_s[lo:hi]
-            passed = (np.abs(spin_frequency(t, z, smoothing)) < 0.5 * bandwidth_hz if bandwidth_hz > 0
-                      else np.ones(z.shape, dtype=bool))
+            passed = passes_whole(spin_frequency(t, z, smoothing), bandwidth_hz)
             passed[:start - lo] = passed[stop - lo:] = False
             z = z - spin_centre(window[passed], a)
             spin_hz = spin_frequency(t, z, smoothing)
