@@ -124,7 +124,9 @@ class FilterSettings:
     contact_restitution: float = 0.5  # the tracker's defaults ([contact] table)
     contact_friction: float = 0.3
     strike_impulse_sd: float = 0.3  # 1-sigma per axis, as a fraction of the predicted velocity change
-    strike_test_s: float = 0.1  # s after an impact over which the impulse hypotheses are compared
+    # s after an impact over which the impulse hypotheses are compared: twice the ~0.1 s in which
+    # drag relaxes a strike's velocity change, so the position offset it leaves shows (round 12)
+    strike_test_s: float = 0.2
     realignment: bool = True
     realignment_window_epochs: int = 64
     realignment_min_epochs: int = 8
