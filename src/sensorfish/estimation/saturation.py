@@ -164,7 +164,9 @@ def fill_clipped_rates(time_s, gyro, clipped, reference, bandwidth_hz, order, fi
             if np.median(np.abs(z[start - lo:stop - lo]) / magnitude[start - lo:stop - lo]) < min_projection:
                 continue
             # the hard iron across the axis does not turn: the angle is read about it (spin_centre),
-            # fitted where the filter passes the turning field whole
+            # fitted where the filter passes the turning field whole; which samples those are is read
+            # from the angle about the origin (off by the wobble, a few per cent of the frequency),
+            # and the frequency is read again about the centre for the filter correction below
             t = time_s[lo:hi]
             passed = passes_whole(spin_frequency(t, z, smoothing), bandwidth_hz)
             passed[:start - lo] = passed[stop - lo:] = False
