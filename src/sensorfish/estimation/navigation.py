@@ -59,16 +59,18 @@ ERROR_STATE_NAMES = (
  PAR_ACC_N2, PAR_ACC_LSB_VAR, PAR_ACC_FLOOR_VAR, PAR_P_N2, PAR_P_LSB_VAR, PAR_P_MODEL_VAR,
  PAR_M_N2, PAR_M_LSB_VAR, PAR_M_FLOOR_VAR, PAR_GATE_3, PAR_GATE_1, PAR_RHO_G, PAR_SURFACE_Z, PAR_P_ATM,
  PAR_FIELD_PRESSURE, PAR_USE_MAG, PAR_MIN_VALID, PAR_IMPACT_GYRO, PAR_MAG_EVERY, PAR_Q_VEL, PAR_TAU_V,
- PAR_Q_V, PAR_ACC_GAIN_VAR, PAR_SOLID_VAR) = range(34)
-PAR_SIZE = 34
+ PAR_Q_V, PAR_ACC_GAIN_VAR, PAR_SOLID_VAR, PAR_GATE_2) = range(35)
+PAR_SIZE = 35
 
 # measurement groups (columns of the per-epoch diagnostics); the spin-axis groups are the one
-# axis of the accelerometer / magnetometer compared while the gyro's spin is read from the field
-GROUP_ACCEL, GROUP_PRESSURE, GROUP_MAG, GROUP_FIX, GROUP_SOLID, GROUP_ACCEL_AXIS, GROUP_MAG_AXIS = range(7)
+# axis of the accelerometer / magnetometer compared while the gyro's spin is read from the field,
+# the spin-transverse group the magnetometer's other two axes at the epoch's last sample then
+(GROUP_ACCEL, GROUP_PRESSURE, GROUP_MAG, GROUP_FIX, GROUP_SOLID, GROUP_ACCEL_AXIS, GROUP_MAG_AXIS,
+ GROUP_MAG_SPIN) = range(8)
 GROUP_NAMES = ("accelerometer", "pressure", "magnetometer", "position_fix", "solid_constraint",
-               "accelerometer_spin_axis", "magnetometer_spin_axis")
-GROUP_DOF = (3, 1, 3, 3, 1, 1, 1)
-N_GROUPS = 7
+               "accelerometer_spin_axis", "magnetometer_spin_axis", "magnetometer_spin_transverse")
+GROUP_DOF = (3, 1, 3, 3, 1, 1, 1, 2)
+N_GROUPS = 8
 
 # forward-difference steps: position (m), velocity (m/s), attitude (rad), rate (rad/s)
 _STEP_P, _STEP_V, _STEP_TH, _STEP_W = 1e-4, 1e-5, 1e-6, 1e-6
@@ -76,10 +78,16 @@ _N_LIN = 15  # perturbed quantities: dp, dv, dtheta, domega, flow error
 
 
 @njit(cache=True)
-def corrected_rate(gyro_sample, nom, out):
-    """Body rate from a gyro sample: ``w = (g - b_g) / (1 + s_g)`` per axis (gyro model y = (1+s) w + b)."""
+def corrected_rate(gyro_sample, measured, nom, out):
+    """Body rate from a gyro sample: ``w = (g - b_g) / (1 + s_g)`` per axis (gyro model y = (1+s) w + b)
+    where ``measured``; an axis the gyro clipped and the magnetometer's spin filled
+    (``saturation.py``) is the body rate already, which the gyro's bias and scale factor do not enter
+    (as in :func:`system_matrix`)."""
     for i in range(3):
-        out[i] = (gyro_sample[i] - nom[N_BG + i]) / (1.0 + nom[N_SG + i])
+        if measured[i]:
+            out[i] = (gyro_sample[i] - nom[N_BG + i]) / (1.0 + nom[N_SG + i])
+        else:
+            out[i] = gyro_sample[i]
 
 
 @njit(cache=True)
@@ -277,14 +285,15 @@ def _column_size(Ju, Jh, col):
 
 
 @njit(cache=True)
-def system_matrix(Jp, Ju, omega, nom, tau_d, tau_v, F, reconstructed=False):
+def system_matrix(Jp, Ju, omega, nom, tau_d, tau_v, F, measured=None):
     """Continuous error dynamics ``d(dx)/dt = F dx`` (fills ``F``, NX x NX).
 
     Model rows from the forward differences; attitude rows analytic for the body-axes
     error with gyro input: ``dphi' = -[w x] dphi + dw`` and ``dw = -(db_g + w ds_g) / (1 + s_g)``
-    (Groves 2013 eq. 14.64, with the scale-factor term); ``d' = -d / tau_d``. With
-    ``reconstructed`` (rates read from the magnetometer where the gyro clipped) the gyro's
-    bias and scale factor do not enter: that rate's error is the filter's ``rate_var``.
+    (Groves 2013 eq. 14.64, with the scale-factor term); ``d' = -d / tau_d``. On an axis not
+    ``measured`` (3 flags, None: all; a rate read from the magnetometer where the gyro clipped,
+    :func:`corrected_rate`) the gyro's bias and scale factor do not enter: that rate's error is
+    the filter's ``rate_var``.
     The coupling of ``d`` and ``dV`` holds outside the field too, where the model keeps the
     inertial velocity: there a sustained ``d`` is high-passed (a probe drifting out of the
     field keeps its velocity; the accelerometer alone, with a wrong attitude after a strike,
@@ -299,14 +308,15 @@ def system_matrix(Jp, Ju, omega, nom, tau_d, tau_v, F, reconstructed=False):
             F[X_P + i, j] = Jp[i, j]
             F[X_V + i, j] = Ju[i, j]
         for j in range(3):
-            dw_db = 0.0 if reconstructed else -1.0 / (1.0 + nom[N_SG + j])
-            dw_ds = 0.0 if reconstructed else -omega[j] / (1.0 + nom[N_SG + j])
+            gyro_read = measured is None or measured[j]
+            dw_db = -1.0 / (1.0 + nom[N_SG + j]) if gyro_read else 0.0
+            dw_ds = -omega[j] / (1.0 + nom[N_SG + j]) if gyro_read else 0.0
             F[X_P + i, X_BG + j] = Jp[i, 9 + j] * dw_db
             F[X_P + i, X_SG + j] = Jp[i, 9 + j] * dw_ds
             F[X_V + i, X_BG + j] = Ju[i, 9 + j] * dw_db
             F[X_V + i, X_SG + j] = Ju[i, 9 + j] * dw_ds
         F[X_V + i, X_D + i] = 1.0
-        if not reconstructed:
+        if measured is None or measured[i]:
             F[X_TH + i, X_BG + i] = -gain
             F[X_TH + i, X_SG + i] = -omega[i] * gain
         F[X_D + i, X_D + i] = -1.0 / tau_d
@@ -379,6 +389,42 @@ def magnetometer_jacobian(nom, earth_field, H):
     H[1, X_TH + 2] = -m[0]
     H[2, X_TH + 0] = -m[1]
     H[2, X_TH + 1] = m[0]
+
+
+@njit(cache=True)
+def spinning_magnetometer_model(nom, earth_field, axis, gain, H, predicted):
+    """The magnetometer's transverse pair across ``axis`` as its anti-alias filter reads it while
+    the body spins about that axis: ``predicted`` (2) and its Jacobian ``H`` (2 x NX).
+
+    The Earth's field in body axes ``m = Q e_m`` turns across the spin axis at the spin frequency
+    ``f``, and the filter turns the complex pair ``m_b + i m_c`` into ``G(f) (m_b + i m_c)``
+    (``gain`` = ``(Re G, Im G)``, :func:`saturation.lowpass_response`; cyclic ``(axis, b, c)``);
+    the hard iron ``b_m`` is fixed in body axes and passes whole. The roll about the spin axis
+    is the pair's angle, which the fill's rate (its derivative, ``saturation.py``) does not fix:
+    a strike's spin-up, faster than anything measures, leaves it off by tens of degrees.
+    """
+    b, c = (axis + 1) % 3, (axis + 2) % 3
+    Q = rotation_matrix(nom[N_E:N_E + 4])
+    m = Q @ earth_field
+    gr, gi = gain[0], gain[1]
+    predicted[0] = gr * m[b] - gi * m[c] + nom[N_BM + b]
+    predicted[1] = gi * m[b] + gr * m[c] + nom[N_BM + c]
+    # d m / d dphi = [m x] (magnetometer_jacobian), rows b and c, turned by G
+    Hm = np.zeros((3, 3))
+    Hm[0, 1] = -m[2]
+    Hm[0, 2] = m[1]
+    Hm[1, 0] = m[2]
+    Hm[1, 2] = -m[0]
+    Hm[2, 0] = -m[1]
+    Hm[2, 1] = m[0]
+    for i in range(2):
+        for j in range(NX):
+            H[i, j] = 0.0
+    for j in range(3):
+        H[0, X_TH + j] = gr * Hm[b, j] - gi * Hm[c, j]
+        H[1, X_TH + j] = gi * Hm[b, j] + gr * Hm[c, j]
+    H[0, X_BM + b] = 1.0
+    H[1, X_BM + c] = 1.0
 
 
 @njit(cache=True)
@@ -565,7 +611,8 @@ def _tangential(omega_end, omega_start, span, lever, out):
 
 
 @njit(cache=True)
-def run_filter(time, accel, gyro, pressure, mag, valid_acc, valid_p, valid_m, spin_axis_acc, spin_axis_mag, impact,
+def run_filter(time, accel, gyro, gyro_measured, pressure, mag, valid_acc, valid_p, valid_m, spin_axis_acc, spin_axis_mag,
+               mag_spin_gain, impact,
                rate_var, force_var, impulse_dv, impulse_var,
                s0, epoch_samples, n_epochs, jacobian_samples, nom0, P0, body, field, par,
                lever_a, lever_p, earth_field, fix_epoch, fix_position, fix_variance,
@@ -584,7 +631,9 @@ def run_filter(time, accel, gyro, pressure, mag, valid_acc, valid_p, valid_m, sp
     that axis of the accelerometer / magnetometer is compared with the model, as a scalar
     update. Both readings are invariant under the spin, so the sensors' anti-alias filters
     pass them whole and the epoch's end-point Jacobian row holds for all its samples; the
-    transverse axes turn several times an epoch and are filtered (``saturation.py``).
+    transverse axes turn several times an epoch and are filtered (``saturation.py``): the
+    magnetometer's are compared at the epoch's last sample alone, through the filter's response
+    ``mag_spin_gain[i]`` (Re, Im) at the spin frequency (:func:`spinning_magnetometer_model`).
     Returns the number of epochs completed (``n_epochs`` unless the state or covariance
     became non-finite, which stops the pass).
     """
@@ -598,6 +647,10 @@ def run_filter(time, accel, gyro, pressure, mag, valid_acc, valid_p, valid_m, sp
     Qd = np.zeros((NX, NX))
     H3 = np.zeros((3, NX))
     H1 = np.zeros((1, NX))
+    H2 = np.zeros((2, NX))
+    R2 = np.zeros((2, 2))
+    y2 = np.zeros(2)
+    pair_pred = np.zeros(2)
     R3 = np.zeros((3, 3))
     R1 = np.zeros((1, 1))
     y3 = np.zeros(3)
@@ -640,7 +693,7 @@ def run_filter(time, accel, gyro, pressure, mag, valid_acc, valid_p, valid_m, sp
     for g in range(N_GROUPS):
         accepted[0, g] = -1
         nis[0, g] = np.nan
-    corrected_rate(gyro[s0], nom, omega_a)
+    corrected_rate(gyro[s0], gyro_measured[s0], nom, omega_a)
     omega_out[0] = omega_a
     model_ok[0] = 1.0
     linearise_model(time[s0], nom, omega_a, body, field, lever_a, Jp, Ju, Jh, state13, deriv, flow)
@@ -681,8 +734,8 @@ def run_filter(time, accel, gyro, pressure, mag, valid_acc, valid_p, valid_m, sp
                     hit = True
                 extra += rate_var[i] * (time[i + 1] - time[i]) ** 2
                 extra_v += force_var[i] * (time[i + 1] - time[i]) ** 2 + impulse_var[i]
-            corrected_rate(gyro[j0], nom, omega_a)
-            system_matrix(Jp, Ju, omega_a, nom, par[PAR_TAU_D], par[PAR_TAU_V], F, extra > 0.0)
+            corrected_rate(gyro[j0], gyro_measured[j0], nom, omega_a)
+            system_matrix(Jp, Ju, omega_a, nom, par[PAR_TAU_D], par[PAR_TAU_V], F, gyro_measured[j0])
             Phi_sub = transition(F, dt_block, omega_a, eye)
             _process_noise(par, hit, dt_block, nom, Qd)
             for c in range(3):
@@ -698,8 +751,8 @@ def run_filter(time, accel, gyro, pressure, mag, valid_acc, valid_p, valid_m, sp
                     kick = Q @ impulse_dv[i]
                     for c in range(3):
                         nom[N_V + c] += kick[c]
-                corrected_rate(gyro[i], nom, omega_a)
-                corrected_rate(gyro[i + 1], nom, omega_b)
+                corrected_rate(gyro[i], gyro_measured[i], nom, omega_a)
+                corrected_rate(gyro[i + 1], gyro_measured[i + 1], nom, omega_b)
                 status = model_rates(time[i], nom, omega_a, body, field, state13, deriv, flow, pdot1, udot1)
                 if status == STATUS_OK:
                     n_ok += 1
@@ -769,7 +822,7 @@ def run_filter(time, accel, gyro, pressure, mag, valid_acc, valid_p, valid_m, sp
                     nom[N_D + c] *= decay
                 for c in range(4):
                     nom[N_E + c] = e_next[c]
-            corrected_rate(gyro[j1], nom, omega_a)
+            corrected_rate(gyro[j1], gyro_measured[j1], nom, omega_a)
             linearise_model(time[j1], nom, omega_a, body, field, lever_a, Jp, Ju, Jh, state13, deriv,
                                          flow)
         P_prior[k + 1] = P
@@ -781,10 +834,10 @@ def run_filter(time, accel, gyro, pressure, mag, valid_acc, valid_p, valid_m, sp
             accepted[k + 1, g] = -1
             nis[k + 1, g] = np.nan
         minimum = par[PAR_MIN_VALID] * epoch_samples
-        corrected_rate(gyro[i_end], nom, omega_a)
+        corrected_rate(gyro[i_end], gyro_measured[i_end], nom, omega_a)
         # specific force
         if n_acc >= minimum and n_acc > 0:
-            corrected_rate(gyro[i_start], nom, omega_b)
+            corrected_rate(gyro[i_start], gyro_measured[i_start], nom, omega_b)
             span = time[i_end] - time[i_start]
             _tangential(omega_a, omega_b, span, lever_a, tangential)
             accel_jacobian(Jh, omega_a, nom, H3)
@@ -806,7 +859,7 @@ def run_filter(time, accel, gyro, pressure, mag, valid_acc, valid_p, valid_m, sp
         for a in range(3):
             if n_axial[a] >= minimum and n_axial[a] > 0:
                 # the spin axis alone (the same measurement model, one row)
-                corrected_rate(gyro[i_start], nom, omega_b)
+                corrected_rate(gyro[i_start], gyro_measured[i_start], nom, omega_b)
                 span = time[i_end] - time[i_start]
                 _tangential(omega_a, omega_b, span, lever_a, tangential)
                 accel_jacobian(Jh, omega_a, nom, H3)
@@ -864,6 +917,19 @@ def run_filter(time, accel, gyro, pressure, mag, valid_acc, valid_p, valid_m, sp
                 ok, value = joseph_update(dx, P, y1, H1, R1, par[PAR_GATE_1])
                 accepted[k + 1, GROUP_MAG_AXIS] = 1 if ok else 0
                 nis[k + 1, GROUP_MAG_AXIS] = value
+        a = spin_axis_mag[i_end]
+        if use_mag and a >= 0:
+            spinning_magnetometer_model(nom, earth_field, a, mag_spin_gain[i_end], H2, pair_pred)
+            variance = _mag_mean_variance(par, time[i_end] - time[i_end - 1], 1)
+            dHx = H2 @ dx
+            for r in range(2):
+                R2[r, 0] = 0.0
+                R2[r, 1] = 0.0
+                R2[r, r] = variance
+                y2[r] = mag[i_end, (a + 1 + r) % 3] - pair_pred[r] - dHx[r]
+            ok, value = joseph_update(dx, P, y2, H2, R2, par[PAR_GATE_2])
+            accepted[k + 1, GROUP_MAG_SPIN] = 1 if ok else 0
+            nis[k + 1, GROUP_MAG_SPIN] = value
         # position fixes at this epoch
         while fix_next < fix_epoch.shape[0] and fix_epoch[fix_next] == k + 1:
             for r in range(3):
@@ -899,7 +965,7 @@ def run_filter(time, accel, gyro, pressure, mag, valid_acc, valid_p, valid_m, sp
         corrections[k + 1] = dx
         nom_post[k + 1] = nom
         P_post[k + 1] = P
-        corrected_rate(gyro[i_end], nom, omega_a)
+        corrected_rate(gyro[i_end], gyro_measured[i_end], nom, omega_a)
         omega_out[k + 1] = omega_a
         finite = True
         for i in range(NOM):

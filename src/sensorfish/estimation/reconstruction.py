@@ -446,6 +446,7 @@ def reconstruct(recording, field, release, *, body=None, fluid=None, settings: F
         raise InputError("recording gyro has non-finite samples after release: the attitude cannot be propagated")
     gyro_filled, filled_axes, unknown_rate, spin_hz = _clipped_gyro(recording, gyro, flags, use_mag, profile)
     filled = filled_axes.any(axis=1)
+    gyro_measured = np.ascontiguousarray(~filled_axes)
     rate_var = np.where(unknown_rate, settings.clipped_rate_sd**2, np.where(filled, settings.filled_rate_sd**2, 0.0))
     # the magnetometer was read for the rate; spinning faster than the sensor filters pass
     # faithfully, neither it nor the accelerometer is compared with the per-sample model, except
@@ -460,6 +461,14 @@ def reconstruct(recording, field, release, *, body=None, fluid=None, settings: F
     accel = np.ascontiguousarray(np.nan_to_num(recording.accel), dtype=float)
     spin = (_Spin(recording, profile, accel, mag, axis, spin_hz, spin_valid_acc, spin_valid_m)
             if use_mag and filled.any() else None)
+    # the magnetometer's filter response at the spin frequency, for its transverse pair
+    mag_spin_gain = np.zeros((n_samples, 2))
+    mag_spin_gain[:, 0] = 1.0
+    spinning = axis >= 0
+    if spinning.any():
+        response = lowpass_response(spin_hz[spinning], _bandwidth(recording, profile, "magnetometer"),
+                                    profile.filter_order, recording.sample_rate_hz * profile.oversample)
+        mag_spin_gain[spinning, 0], mag_spin_gain[spinning, 1] = response.real, response.imag
     pressure = np.ascontiguousarray(np.nan_to_num(recording.pressure), dtype=float)
     impact_intervals = [(float(a), float(b)) for a, b in impacts]
     impact = _interval_mask(time_s, impact_intervals, settings.impact_padding_s)
@@ -539,8 +548,8 @@ def reconstruct(recording, field, release, *, body=None, fluid=None, settings: F
 
     def filter_pass(k_start, n, nom_start, P_start, arrays):
         return nav.run_filter(
-            t_field, accel, gyro_filled, pressure, mag, valid_acc, valid_p, valid_m, axial_acc, axial_mag,
-            impact, rate_var, force_var, impulse_dv, impulse_var,
+            t_field, accel, gyro_filled, gyro_measured, pressure, mag, valid_acc, valid_p, valid_m, axial_acc, axial_mag,
+            mag_spin_gain, impact, rate_var, force_var, impulse_dv, impulse_var,
             s0 + k_start * M, M, n, settings.jacobian_samples, nom_start, P_start, model, field, par,
             inst.lever_a, inst.lever_p, earth, fix_epoch - k_start, fix_position, fix_variance,
             arrays["nom_prior"], arrays["nom_post"], arrays["P_prior"], arrays["P_post"], arrays["Phi"],
@@ -568,7 +577,7 @@ def reconstruct(recording, field, release, *, body=None, fluid=None, settings: F
                 return scratch["nis"][1:]
 
             omega = np.empty(3)
-            nav.corrected_rate(gyro_filled[s0 + k_pre * M], nom, omega)
+            nav.corrected_rate(gyro_filled[s0 + k_pre * M], gyro_measured[s0 + k_pre * M], nom, omega)
             strikes.predict(k_pre, nom, omega, P, trial)
         return local + _run_resumed(from_start, arrays, local, n - local, nom, P)
 
@@ -578,7 +587,7 @@ def reconstruct(recording, field, release, *, body=None, fluid=None, settings: F
         v_start, v_end = inertial_velocity(posts[:, nav.N_E:nav.N_E + 4], posts[:, nav.N_V:nav.N_V + 3])
         turn = _window_alignment(posts[0], t_field, force, field_b, gyro_filled, force_valid, field_valid,
                                  s0 + k_start * M, s0 + (k_start + n_window) * M, v_start, v_end, inst.lever_a,
-                                 inst.gravity, earth, settings.realignment_min_force)
+                                 inst.gravity, earth, settings.realignment_min_force, gyro_measured)
         if turn is not None:
             span_s = epoch_time[k_start + n_window] - epoch_time[k_start]
             turn["turn_sd_deg"] = _turn_sd_deg(posts, P_posts, span_s, inst.gravity, earth, spin_axis)
@@ -597,7 +606,7 @@ def reconstruct(recording, field, release, *, body=None, fluid=None, settings: F
         kw, n_window = found
         posts = out["nom_post"][[kw, kw + n_window]]
         force, field_b = spin.unfiltered(posts[0], t_field, gyro_filled, s0 + kw * M, s0 + (kw + n_window) * M,
-                                         inst.lever_a)
+                                         inst.lever_a, gyro_measured)
         turn = window_turn(kw, n_window, posts, out["P_post"][[kw, kw + n_window]], force, field_b, spin.valid_acc,
                            spin.valid_m, int(spin.axis[s0 + kw * M]))
         return None if turn is None else (kw, dict(turn, during_spin=True))
@@ -618,7 +627,7 @@ def reconstruct(recording, field, release, *, body=None, fluid=None, settings: F
 
     def carry(ka, kb):
         """The attitude of epoch ka's post carried to epoch kb by the gyro alone."""
-        return _gyro_carried(out["nom_post"][ka], gyro_filled, t_field, s0 + ka * M, s0 + kb * M)[1][-1]
+        return _gyro_carried(out["nom_post"][ka], gyro_filled, t_field, s0 + ka * M, s0 + kb * M, gyro_measured)[1][-1]
 
     completed, realignments = _filter_with_realignment(run, out, nom0, P0, E, episodes, turn_for, spin_turn_for,
                                                        carry, use_axial, settings)
@@ -632,7 +641,7 @@ def reconstruct(recording, field, release, *, body=None, fluid=None, settings: F
         deltas[lo:hi], P_smooth[lo:hi] = error_state_rts(out["P_post"][lo:hi], out["P_prior"][lo:hi],
                                                          out["Phi"][lo:hi - 1], out["corrections"][lo:hi])
     nom_smooth = nav.smooth_nominal(out["nom_post"][:K], deltas, K)
-    _bridge_lost_attitude(nom_smooth, episodes, unknown_rate, gyro_filled, t_field, s0, M)
+    _bridge_lost_attitude(nom_smooth, episodes, unknown_rate, gyro_filled, t_field, s0, M, gyro_measured)
     smoothed_at = _time.perf_counter()
 
     times = epoch_time[:K]
@@ -835,6 +844,7 @@ def _parameters(settings: FilterSettings, inst: _Instrument, field, use_mag: boo
     gate = settings.gate_probability
     par[nav.PAR_GATE_3] = 0.0 if gate >= 1.0 else stats.chi2.ppf(gate, 3)
     par[nav.PAR_GATE_1] = 0.0 if gate >= 1.0 else stats.chi2.ppf(gate, 1)
+    par[nav.PAR_GATE_2] = 0.0 if gate >= 1.0 else stats.chi2.ppf(gate, 2)
     par[nav.PAR_RHO_G] = inst.rho * float(np.linalg.norm(inst.gravity))
     par[nav.PAR_SURFACE_Z] = inst.surface_z
     par[nav.PAR_P_ATM] = inst.p_atm
@@ -988,7 +998,7 @@ def _filter_with_realignment(run, out, nom0, P0, n_epochs, episodes, turn_for, s
     return k + done, decisions
 
 
-def _bridge_lost_attitude(nominal, episodes, unknown_rate, gyro, time, s0, M):
+def _bridge_lost_attitude(nominal, episodes, unknown_rate, gyro, time, s0, M, measured=None):
     """The smoothed attitudes through each run of unknown body rate (``episodes`` from
     :func:`_realignment_episodes`), in place.
 
@@ -1007,7 +1017,7 @@ def _bridge_lost_attitude(nominal, episodes, unknown_rate, gyro, time, s0, M):
         if ka >= n_epochs or ka - k_lost < 2:
             continue
         s_start, s_end = s0 + k_lost * M, s0 + ka * M
-        _, carried = _gyro_carried(nominal[k_lost], gyro, time, s_start, s_end)
+        _, carried = _gyro_carried(nominal[k_lost], gyro, time, s_start, s_end, measured)
         C_end = rotation_matrix(np.ascontiguousarray(nominal[ka, nav.N_E:nav.N_E + 4]))
         # scipy's logarithm, not attitude.rotation_vector_from_matrix: a spin-up's rotation nothing
         # measured can reach 180 degrees, where the latter divides by sin(angle)
@@ -1084,12 +1094,12 @@ class _Spin:
                 return ka + stop - n, n
         return None
 
-    def unfiltered(self, nom, time, gyro, s_start, s_end, lever):
+    def unfiltered(self, nom, time, gyro, s_start, s_end, lever, measured=None):
         """Copies of the accelerometer and magnetometer with the transverse pairs of samples
         [s_start, s_end] divided by their filters' responses at the spin frequency; the static part
         in body axes (the lever arm's term from the gyro, ``nom``'s magnetometer bias) is not turned."""
         force, field_b = self.accel.copy(), self.mag.copy()
-        rates = _corrected_rates(nom, gyro, s_start, s_end)
+        rates = _corrected_rates(nom, gyro, s_start, s_end, measured)
         static_acc = _lever_terms(rates, time, s_start, lever)
         static_mag = np.tile(nom[nav.N_BM:nav.N_BM + 3], (s_end + 1 - s_start, 1))
         span = slice(s_start, s_end + 1)
@@ -1109,7 +1119,7 @@ class _Spin:
 
 
 def _window_alignment(nom, time, accel, mag, gyro, valid_acc, valid_m, s_start, s_end, v_start, v_end, lever,
-                      gravity, earth, min_force):
+                      gravity, earth, min_force, measured=None):
     """The attitude correction D (true C = C D, C inertial -> body) measured over the samples
     ``[s_start, s_end)``: a TRIAD of window means, the magnetometer primary.
 
@@ -1122,7 +1132,7 @@ def _window_alignment(nom, time, accel, mag, gyro, valid_acc, valid_m, s_start, 
     the turn about the field is undefined and None is returned.
     """
     measured_force, measured_field, n_force, n_field = _carried_means(nom, time, accel, mag, gyro, valid_acc, valid_m,
-                                                                      s_start, s_end, lever)
+                                                                      s_start, s_end, lever, measured)
     if n_force < 2 or n_field < 2:
         return None
     expected_force = (v_end - v_start) / (time[s_end] - time[s_start]) - gravity
@@ -1135,7 +1145,7 @@ def _window_alignment(nom, time, accel, mag, gyro, valid_acc, valid_m, s_start, 
     return {"D": D, "force_normal_measured": normal[0], "force_normal_expected": normal[1]}
 
 
-def _carried_means(nom, time, accel, mag, gyro, valid_acc, valid_m, s_start, s_end, lever):
+def _carried_means(nom, time, accel, mag, gyro, valid_acc, valid_m, s_start, s_end, lever, measured=None):
     """Means over the samples ``[s_start, s_end)`` of the specific force and the magnetic field,
     each sample carried by the gyro to the frame in which ``nom``'s attitude holds (see
     :func:`_gyro_carried`): ``C^T (f - b_a - w x (w x r) - w' x r)`` and ``C^T (b - b_m)``,
@@ -1144,7 +1154,7 @@ def _carried_means(nom, time, accel, mag, gyro, valid_acc, valid_m, s_start, s_e
     valid sample is NaN."""
     accel_bias = nom[nav.N_BA:nav.N_BA + 3]
     mag_bias = nom[nav.N_BM:nav.N_BM + 3]
-    rates, attitudes = _gyro_carried(nom, gyro, time, s_start, s_end)
+    rates, attitudes = _gyro_carried(nom, gyro, time, s_start, s_end, measured)
     lever_terms = _lever_terms(rates, time, s_start, lever)
     force_sum, field_sum = np.zeros(3), np.zeros(3)
     n_force = n_field = 0
@@ -1174,18 +1184,20 @@ def _lever_terms(rates, time, s_start, lever):
     return terms
 
 
-def _corrected_rates(nom, gyro, s_start, s_end):
-    """Body rates of samples s_start .. s_end, corrected by ``nom``'s gyro bias and scale."""
+def _corrected_rates(nom, gyro, s_start, s_end, measured=None):
+    """Body rates of samples s_start .. s_end, corrected by ``nom``'s gyro bias and scale where
+    ``measured`` (n x 3; None: every axis) says the gyro read them (:func:`navigation.corrected_rate`)."""
     rates = np.empty((s_end + 1 - s_start, 3))
+    every = np.ones(3, dtype=np.bool_)
     for i in range(s_start, s_end + 1):
-        nav.corrected_rate(gyro[i], nom, rates[i - s_start])
+        nav.corrected_rate(gyro[i], every if measured is None else measured[i], nom, rates[i - s_start])
     return rates
 
 
-def _gyro_carried(nom, gyro, time, s_start, s_end):
+def _gyro_carried(nom, gyro, time, s_start, s_end, measured=None):
     """Body rates (:func:`_corrected_rates`) and the attitude matrices carried from ``nom`` by them
     alone (the filter's exact rotation step), at samples s_start .. s_end."""
-    rates = _corrected_rates(nom, gyro, s_start, s_end)
+    rates = _corrected_rates(nom, gyro, s_start, s_end, measured)
     attitudes = np.empty((s_end + 1 - s_start, 3, 3))
     e = np.ascontiguousarray(nom[nav.N_E:nav.N_E + 4]).copy()
     e_next = np.empty(4)
