@@ -38,7 +38,7 @@ field's spin frequency takes that out (to 3 degrees on the same samples).
 from __future__ import annotations
 
 import numpy as np
-from scipy import ndimage, signal
+from scipy import fft, ndimage, signal
 
 _CYCLIC = ((0, 1, 2), (1, 2, 0), (2, 0, 1))
 
@@ -64,6 +64,30 @@ def lowpass_response(frequency_hz, bandwidth_hz, order, filter_rate_hz):
     gain = np.interp(np.abs(f), grid, np.abs(h))
     phase = np.interp(np.abs(f), grid, np.unwrap(np.angle(h)))
     return gain * np.exp(1j * np.sign(f) * phase)
+
+
+def deconvolved(pair, sample_rate_hz, bandwidth_hz, order, filter_rate_hz, floor=0.01, pad=64):
+    """The complex transverse pair ``pair`` (device samples) before the anti-alias filter: a
+    regularised inverse in the frequency domain, ``Y conj(H) / (|H|^2 + floor^2)`` with ``H`` the
+    filter's response (:func:`lowpass_response`) at each signed frequency of the device grid.
+
+    For a steady spin this is the division by ``H`` at the spin frequency. Through a strike's
+    spin-up (the rate jumps by hundreds of rad/s within ~2 ms) no single frequency describes the
+    filter's output: it lags by the filter's memory (~4 ms at a 100 Hz corner) and the per-sample
+    division reads a smeared, late spin, tens of degrees off by its end. ``floor`` bounds the
+    inverse's gain at ``1 / (2 floor)`` where the filter passes almost nothing (above ~3x the
+    corner for order 4, where the recording holds only noise); the ends are padded by
+    reflection over ``pad`` samples so the transform's wrap-around stays outside the pair.
+    """
+    pair = np.asarray(pair, complex)
+    if bandwidth_hz <= 0:
+        return pair.copy()
+    pad = min(pad, pair.shape[0] - 1)
+    extended = np.pad(pair, pad, mode="reflect")
+    size = fft.next_fast_len(extended.shape[0])
+    response = lowpass_response(np.fft.fftfreq(size, 1.0 / sample_rate_hz), bandwidth_hz, order, filter_rate_hz)
+    spectrum = np.fft.fft(extended, size) * np.conj(response) / (np.abs(response) ** 2 + floor**2)
+    return np.fft.ifft(spectrum)[pad:pad + pair.shape[0]]
 
 
 def spin_frequency(time_s, pair, smoothing=17):
@@ -172,7 +196,7 @@ def fill_clipped_rates(time_s, gyro, clipped, reference, bandwidth_hz, order, fi
             passed[:start - lo] = passed[stop - lo:] = False
             z = z - spin_centre(window[passed], a)
             spin_hz = spin_frequency(t, z, smoothing)
-            z_true = z / lowpass_response(spin_hz, bandwidth_hz, order, filter_rate_hz)
+            z_true = deconvolved(z, 1.0 / np.median(np.diff(t)), bandwidth_hz, order, filter_rate_hz)
             theta = np.unwrap(np.angle(z_true))
             rho2 = np.abs(z_true) ** 2
             w = rates[lo:hi]
