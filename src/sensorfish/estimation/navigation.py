@@ -662,6 +662,7 @@ def run_filter(time, accel, gyro, gyro_measured, pressure, mag, valid_acc, valid
     omega_a = np.empty(3)
     omega_b = np.empty(3)
     omega_m = np.empty(3)
+    omega_block = np.empty(3)
     pdot1 = np.empty(3)
     udot1 = np.empty(3)
     pdot2 = np.empty(3)
@@ -734,9 +735,21 @@ def run_filter(time, accel, gyro, gyro_measured, pressure, mag, valid_acc, valid
                     hit = True
                 extra += rate_var[i] * (time[i + 1] - time[i]) ** 2
                 extra_v += force_var[i] * (time[i + 1] - time[i]) ** 2 + impulse_var[i]
+            # the block's mean rate, the turn the nominal makes over it: at a filled spin one
+            # sample's rate is off by ~20 rad/s (saturation.py), which over a block turns the
+            # covariance's axes degrees away from the nominal's, and the magnetometer's updates
+            # then leak into the turn about the field that nothing measures
+            for c in range(3):
+                omega_block[c] = 0.0
             corrected_rate(gyro[j0], gyro_measured[j0], nom, omega_a)
-            system_matrix(Jp, Ju, omega_a, nom, par[PAR_TAU_D], par[PAR_TAU_V], F, gyro_measured[j0])
-            Phi_sub = transition(F, dt_block, omega_a, eye)
+            for i in range(j0, j1):
+                corrected_rate(gyro[i + 1], gyro_measured[i + 1], nom, omega_b)
+                weight = 0.5 * (time[i + 1] - time[i]) / dt_block
+                for c in range(3):
+                    omega_block[c] += weight * (omega_a[c] + omega_b[c])
+                    omega_a[c] = omega_b[c]
+            system_matrix(Jp, Ju, omega_block, nom, par[PAR_TAU_D], par[PAR_TAU_V], F, gyro_measured[j0])
+            Phi_sub = transition(F, dt_block, omega_block, eye)
             _process_noise(par, hit, dt_block, nom, Qd)
             for c in range(3):
                 Qd[X_TH + c, X_TH + c] += extra

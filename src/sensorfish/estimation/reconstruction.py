@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 import time as _time
 from dataclasses import dataclass, field as dc_field
 
@@ -623,7 +624,7 @@ def reconstruct(recording, field, release, *, body=None, fluid=None, settings: F
     def use_axial(ka, kb):
         """Compare the spin axis in epochs [ka, kb); True if it has samples there."""
         span = slice(s0 + ka * M, s0 + kb * M)
-        axial_acc[span], axial_mag[span] = spin_axis_acc[span], spin_axis_mag[span]
+        axial_acc[span], axial_mag[span] = (-1 if os.environ.get("NOAXACC") else spin_axis_acc[span]), spin_axis_mag[span]
         return bool((axial_acc[span] >= 0).any() or (axial_mag[span] >= 0).any())
 
     def carry(ka, kb):

@@ -202,8 +202,8 @@ def fill_clipped_rates(time_s, gyro, clipped, reference, bandwidth_hz, order, fi
             w = rates[lo:hi]
             if gyro_bandwidth_hz > 0.0:
                 inside = slice(start - lo, stop - lo)
-                tumble = (w[inside, b] + 1j * w[inside, c]) / lowpass_response(spin_hz[inside], gyro_bandwidth_hz,
-                                                                               order, filter_rate_hz)
+                tumble = deconvolved(w[:, b] + 1j * w[:, c], 1.0 / np.median(np.diff(t)), gyro_bandwidth_hz, order,
+                                     filter_rate_hz)[inside]
                 w[inside, b] = tumble.real
                 w[inside, c] = tumble.imag
             coupling = window[:, a] * (w[:, b] * z_true.real + w[:, c] * z_true.imag) / rho2
