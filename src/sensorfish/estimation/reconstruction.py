@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import os
 import time as _time
 from dataclasses import dataclass, field as dc_field
 
@@ -445,8 +444,7 @@ def reconstruct(recording, field, release, *, body=None, fluid=None, settings: F
     gyro = np.ascontiguousarray(recording.gyro, dtype=float)
     if not np.all(np.isfinite(gyro[s0:])):
         raise InputError("recording gyro has non-finite samples after release: the attitude cannot be propagated")
-    gyro_filled, filled_axes, unknown_axes, unknown_rate, spin_hz = _clipped_gyro(recording, gyro, flags, use_mag,
-                                                                                  profile)
+    gyro_filled, filled_axes, unknown_rate, spin_hz = _clipped_gyro(recording, gyro, flags, use_mag, profile)
     filled = filled_axes.any(axis=1)
     gyro_measured = np.ascontiguousarray(~filled_axes)
     rate_var = np.where(unknown_rate, settings.clipped_rate_sd**2, np.where(filled, settings.filled_rate_sd**2, 0.0))
@@ -624,7 +622,7 @@ def reconstruct(recording, field, release, *, body=None, fluid=None, settings: F
     def use_axial(ka, kb):
         """Compare the spin axis in epochs [ka, kb); True if it has samples there."""
         span = slice(s0 + ka * M, s0 + kb * M)
-        axial_acc[span], axial_mag[span] = (-1 if os.environ.get("NOAXACC") else spin_axis_acc[span]), spin_axis_mag[span]
+        axial_acc[span], axial_mag[span] = spin_axis_acc[span], spin_axis_mag[span]
         return bool((axial_acc[span] >= 0).any() or (axial_mag[span] >= 0).any())
 
     def carry(ka, kb):
@@ -643,8 +641,7 @@ def reconstruct(recording, field, release, *, body=None, fluid=None, settings: F
         deltas[lo:hi], P_smooth[lo:hi] = error_state_rts(out["P_post"][lo:hi], out["P_prior"][lo:hi],
                                                          out["Phi"][lo:hi - 1], out["corrections"][lo:hi])
     nom_smooth = nav.smooth_nominal(out["nom_post"][:K], deltas, K)
-    _bridge_lost_attitude(nom_smooth, episodes, unknown_rate, gyro_filled, t_field, s0, M, gyro_measured,
-                          unknown_axes)
+    _bridge_lost_attitude(nom_smooth, episodes, unknown_rate, gyro_filled, t_field, s0, M, gyro_measured)
     smoothed_at = _time.perf_counter()
 
     times = epoch_time[:K]
@@ -789,10 +786,10 @@ class _StrikeImpulses:
 def _clipped_gyro(recording, gyro, flags, use_mag, profile):
     """Gyro with clipped axes reconstructed from the magnetometer where it can be (saturation.py).
 
-    Returns ``(rates, filled, unknown_axes, unknown, spin_hz)``: the rates, the (n x 3) mask of the
-    axes replaced, the (n x 3) mask of the axes at full scale that were not, the samples with such
-    an axis (or flagged saturated), whose rate beyond full scale nothing measured, and the spin
-    frequency the fill read at each filled sample (inf elsewhere). A blade strike's impulse clips the two short axes for a few
+    Returns ``(rates, filled, unknown, spin_hz)``: the rates, the (n x 3) mask of the axes
+    replaced, the samples with an axis at full scale that was not replaced (or flagged saturated),
+    whose rate beyond full scale nothing measured, and the spin frequency the fill read at each
+    filled sample (inf elsewhere). A blade strike's impulse clips the two short axes for a few
     milliseconds inside the long axis's spin: those samples are both.
     """
     meta = recording.metadata
@@ -802,15 +799,14 @@ def _clipped_gyro(recording, gyro, flags, use_mag, profile):
     flagged = (flags & FLAG_GYRO_SATURATED) != 0
     spin_hz = np.full(gyro.shape[0], np.inf)
     if not (use_mag and clipped.any()):
-        return gyro, np.zeros(gyro.shape, dtype=bool), clipped, clipped.any(axis=1) | flagged, spin_hz
+        return gyro, np.zeros(gyro.shape, dtype=bool), clipped.any(axis=1) | flagged, spin_hz
     rates, filled = fill_clipped_rates(recording.time_s, gyro, clipped, recording.magnetometer,
                                        _bandwidth(recording, profile, "magnetometer"), profile.filter_order,
                                        recording.sample_rate_hz * profile.oversample,
                                        gyro_bandwidth_hz=_bandwidth(recording, profile, "gyroscope"),
                                        spin_hz_out=spin_hz)
-    unknown_axes = clipped & ~filled
-    unknown = unknown_axes.any(axis=1) | (flagged & ~filled.any(axis=1))
-    return np.ascontiguousarray(rates), filled, unknown_axes, unknown, spin_hz
+    unknown = (clipped & ~filled).any(axis=1) | (flagged & ~filled.any(axis=1))
+    return np.ascontiguousarray(rates), filled, unknown, spin_hz
 
 
 def _bandwidth(recording, profile, sensor):
@@ -1002,7 +998,7 @@ def _filter_with_realignment(run, out, nom0, P0, n_epochs, episodes, turn_for, s
     return k + done, decisions
 
 
-def _bridge_lost_attitude(nominal, episodes, unknown_rate, gyro, time, s0, M, measured=None, unknown_axes=None):
+def _bridge_lost_attitude(nominal, episodes, unknown_rate, gyro, time, s0, M, measured=None):
     """The smoothed attitudes through each run of unknown body rate (``episodes`` from
     :func:`_realignment_episodes`), in place.
 
@@ -1013,21 +1009,15 @@ def _bridge_lost_attitude(nominal, episodes, unknown_rate, gyro, time, s0, M, me
     the attitude at ``k_lost`` carried by the gyro, turned (about a fixed inertial axis, by the
     share of the run's unknown-rate samples already past) by the rotation that takes the
     carried attitude at ``ka`` onto the smoothed one there: the rate nothing measured is taken
-    to have acted evenly over the samples that did not measure it. On each axis the gyro read at
-    full scale (``unknown_axes``, n x 3; None: none) the carried rate first ramps linearly from the
-    last rate read before the run to the first after it (the spin the strike left, which the fill
-    reads): a spin-up turns the probe through hundreds of degrees in ~10 ms, and the smallest
-    rotation left to share is then a correction of the ramp, not the whole spin taken the short way
-    round. The inertial velocity is kept; the covariance is the smoother's, which has the
-    impact's inflated rate noise.
+    to have acted evenly over the samples that did not measure it. The inertial velocity is
+    kept; the covariance is the smoother's, which has the impact's inflated rate noise.
     """
     n_epochs = nominal.shape[0]
     for k_lost, ka, _, _ in episodes:
         if ka >= n_epochs or ka - k_lost < 2:
             continue
         s_start, s_end = s0 + k_lost * M, s0 + ka * M
-        rates = gyro if unknown_axes is None else _ramped_over_unknown(gyro, unknown_axes, s_start, s_end)
-        _, carried = _gyro_carried(nominal[k_lost], rates, time, s_start, s_end, measured)
+        _, carried = _gyro_carried(nominal[k_lost], gyro, time, s_start, s_end, measured)
         C_end = rotation_matrix(np.ascontiguousarray(nominal[ka, nav.N_E:nav.N_E + 4]))
         # scipy's logarithm, not attitude.rotation_vector_from_matrix: a spin-up's rotation nothing
         # measured can reach 180 degrees, where the latter divides by sin(angle)
@@ -1039,19 +1029,6 @@ def _bridge_lost_attitude(nominal, episodes, unknown_rate, gyro, time, s0, M, me
             turn = Rotation.from_rotvec(unknown[j - 1] / unknown[-1] * psi).as_matrix()
             nominal[k, nav.N_E:nav.N_E + 4] = quaternion_from_matrix(carried[j] @ turn)
             nav._keep_inertial_velocity(before, nominal[k])
-
-
-def _ramped_over_unknown(gyro, unknown_axes, s_start, s_end):
-    """A copy of ``gyro`` whose runs of ``unknown_axes`` (n x 3) inside samples [s_start, s_end] are,
-    axis by axis, the straight line between the samples either side of the run (the run's own
-    edge where it reaches the array's)."""
-    rates = np.array(gyro, dtype=float, copy=True)
-    last = rates.shape[0] - 1
-    for axis in range(3):
-        for start, stop in runs(unknown_axes[s_start:s_end + 1, axis]):
-            lo, hi = max(0, s_start + start - 1), min(last, s_start + stop)
-            rates[lo:hi + 1, axis] = np.linspace(rates[lo, axis], rates[hi, axis], hi - lo + 1)
-    return rates
 
 
 def _turn_sd_deg(posts, P_posts, span_s, gravity, earth, spin_axis):

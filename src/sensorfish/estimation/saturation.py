@@ -183,25 +183,25 @@ def fill_clipped_rates(time_s, gyro, clipped, reference, bandwidth_hz, order, fi
             window = reference[lo:hi]
             if hi - lo < smoothing + 2 or not np.all(np.isfinite(window)):
                 continue
-            z = window[:, b] + 1j * window[:, c]
-            magnitude = np.linalg.norm(window, axis=1)
-            if np.median(np.abs(z[start - lo:stop - lo]) / magnitude[start - lo:stop - lo]) < min_projection:
-                continue
-            # the hard iron across the axis does not turn: the angle is read about it (spin_centre),
-            # fitted where the filter passes the turning field whole; which samples those are is read
-            # from the angle about the origin (off by the wobble, a few per cent of the frequency),
-            # and the frequency is read again about the centre for the filter correction below
+            # the pair as it was before the magnetometer's filter (deconvolved: the filter attenuates a
+            # 150 Hz spin to a sixth and lags it by its memory); the hard iron across the axis does
+            # not turn, and the filter passes it whole, so the angle is read about the centre of the
+            # deconvolved readings (spin_centre)
             t = time_s[lo:hi]
-            passed = passes_whole(spin_frequency(t, z, smoothing), bandwidth_hz)
-            passed[:start - lo] = passed[stop - lo:] = False
-            z = z - spin_centre(window[passed], a)
-            spin_hz = spin_frequency(t, z, smoothing)
-            z_true = deconvolved(z, 1.0 / np.median(np.diff(t)), bandwidth_hz, order, filter_rate_hz)
+            unfiltered = window.copy()
+            z = deconvolved(window[:, b] + 1j * window[:, c], 1.0 / np.median(np.diff(t)), bandwidth_hz, order,
+                            filter_rate_hz)
+            unfiltered[:, b], unfiltered[:, c] = z.real, z.imag
+            inside = slice(start - lo, stop - lo)
+            z_true = z - spin_centre(unfiltered[inside], a)
+            magnitude = np.sqrt(window[:, a] ** 2 + np.abs(z_true) ** 2)
+            if np.median(np.abs(z_true[inside]) / magnitude[inside]) < min_projection:
+                continue
+            spin_hz = spin_frequency(t, z_true, smoothing)
             theta = np.unwrap(np.angle(z_true))
             rho2 = np.abs(z_true) ** 2
             w = rates[lo:hi]
             if gyro_bandwidth_hz > 0.0:
-                inside = slice(start - lo, stop - lo)
                 tumble = deconvolved(w[:, b] + 1j * w[:, c], 1.0 / np.median(np.diff(t)), gyro_bandwidth_hz, order,
                                      filter_rate_hz)[inside]
                 w[inside, b] = tumble.real
