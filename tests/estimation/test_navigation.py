@@ -85,10 +85,11 @@ def test_triad_recovers_a_known_attitude():
 
 
 def run_open_loop(field, nom0, gyro_rate, n_samples, jacobian_samples):
-    """Run the filter kernel with no measurement: returns its predicted nominal and transition."""
+    """Run the filter kernel with no measurement: returns its predicted nominal and transition.
+    ``gyro_rate`` is one reading for every sample, or one per sample (n_samples + 1 x 3)."""
     fs = 2048.0
     time = np.arange(n_samples + 1) / fs
-    gyro = np.tile(gyro_rate, (n_samples + 1, 1))
+    gyro = np.array(gyro_rate, float) if np.ndim(gyro_rate) == 2 else np.tile(gyro_rate, (n_samples + 1, 1))
     zeros3 = np.zeros((n_samples + 1, 3))
     none = np.zeros(n_samples + 1, dtype=bool)
     model = body_model(sensor_fish(), Fluid())
@@ -134,6 +135,65 @@ def test_transition_matrix_matches_finite_differences_of_the_propagation(kaplan)
     # and the coupling blocks that carry the physics are really there
     assert np.abs(Phi[nav.X_V:nav.X_V + 3, nav.X_DV:nav.X_DV + 3]).max() > 1e-3
     assert np.abs(Phi[nav.X_TH:nav.X_TH + 3, nav.X_BG:nav.X_BG + 3]).max() > 1e-4
+
+
+def test_the_covariance_turns_with_the_nominal_through_a_noisy_spin(kaplan):
+    """A spin filled from the magnetometer is read ~20 rad/s off per sample (saturation.py): the
+    attitude block of the transition is the turn the nominal made over each block, not one
+    sample's rate times the block (which, here, is 0.06 rad a block away from it)."""
+    steps = 16
+    gyro = np.zeros((steps + 1, 3))
+    gyro[:, 0] = 500.0 + 30.0 * (-1.0) ** np.arange(steps + 1)
+    gyro[:, 1:] = (3.0, -2.0)
+    nom0 = nominal_state()
+    reference, Phi = run_open_loop(kaplan, nom0, gyro, steps, 4)
+    numeric = np.zeros((3, 3))
+    for j in range(3):
+        dx = np.zeros(nav.NX)
+        dx[nav.X_TH + j] = 1e-6
+        plus, _ = run_open_loop(kaplan, perturb(nom0, dx), gyro, steps, 4)
+        minus, _ = run_open_loop(kaplan, perturb(nom0, -dx), gyro, steps, 4)
+        numeric[:, j] = (difference(plus, reference) - difference(minus, reference))[nav.X_TH:nav.X_TH + 3] / 2e-6
+    np.testing.assert_allclose(Phi[nav.X_TH:nav.X_TH + 3, nav.X_TH:nav.X_TH + 3], numeric, atol=2e-3)
+
+
+def test_a_filled_axis_is_not_corrected_by_the_gyro_model():
+    nom = nominal_state()
+    reading = np.array([600.0, 0.4, -0.3])
+    out = np.empty(3)
+    nav.corrected_rate(reading, np.array([False, True, True]), nom, out)
+    assert out[0] == 600.0
+    np.testing.assert_allclose(out[1:], (reading[1:] - nom[nav.N_BG + 1:nav.N_BG + 3])
+                               / (1.0 + nom[nav.N_SG + 1:nav.N_SG + 3]), rtol=1e-15)
+
+
+def test_the_spinning_magnetometer_is_the_field_through_its_filter():
+    """The transverse pair across the spin axis is the Earth's field turned and scaled by the
+    filter's complex response, plus the hard iron; its Jacobian matches central differences."""
+    nom = nominal_state(3)
+    earth = np.array([19.8e-6, 0.0, 49.2e-6])
+    gain = np.array([0.31, -0.62])
+    for axis in range(3):
+        b, c = (axis + 1) % 3, (axis + 2) % 3
+        H = np.zeros((2, nav.NX))
+        predicted = np.zeros(2)
+        nav.spinning_magnetometer_model(nom, earth, axis, gain, H, predicted)
+        m = rotation_matrix(nom[nav.N_E:nav.N_E + 4]) @ earth
+        filtered = complex(*gain) * complex(m[b], m[c])
+        np.testing.assert_allclose(predicted, [filtered.real + nom[nav.N_BM + b], filtered.imag + nom[nav.N_BM + c]],
+                                   rtol=1e-12)
+
+        def h(n):
+            out = np.zeros(2)
+            nav.spinning_magnetometer_model(n, earth, axis, gain, np.zeros((2, nav.NX)), out)
+            return out
+
+        numeric = np.zeros_like(H)
+        for j in range(nav.NX):
+            dx = np.zeros(nav.NX)
+            dx[j] = 1e-6
+            numeric[:, j] = (h(perturb(nom, dx)) - h(perturb(nom, -dx))) / 2e-6
+        np.testing.assert_allclose(H, numeric, atol=1e-9 * np.abs(numeric).max(), rtol=1e-5)
 
 
 def test_measurement_jacobians_match_central_differences(kaplan):

@@ -6,7 +6,7 @@ import numpy as np
 from scipy import signal
 
 from sensorfish.estimation.attitude import rotate_body
-from sensorfish.estimation.saturation import clipped_axes, fill_clipped_rates, lowpass_response, spin_centre
+from sensorfish.estimation.saturation import clipped_axes, deconvolved, fill_clipped_rates, lowpass_response, spin_centre
 from sensorfish.physics.rotation import rotation_matrix
 from sensorfish.sensors.recording import FLAG_GYRO_SATURATED
 
@@ -101,6 +101,35 @@ def test_spin_past_full_scale_is_recovered_from_the_magnetometer():
     assert _final_attitude_error_deg(time_s, rates, quats) < 2.0
     spinning = filled[:, 0] & (time_s > 0.15) & (time_s < 0.45)
     assert abs(np.mean(rates[spinning, 0]) - 500.0) < 1.0
+
+
+def test_the_deconvolved_pair_of_a_steady_spin_is_the_division_by_the_response():
+    t = np.arange(2048) / FS
+    for f in (85.0, -160.0):
+        z = 3.0 * np.exp(2j * np.pi * f * t)
+        fine = np.arange(2048 * OVERSAMPLE) / (FS * OVERSAMPLE)
+        zf = 3.0 * np.exp(2j * np.pi * f * fine)
+        measured = _device(np.column_stack([zf.real, zf.imag]), 100.0)
+        found = deconvolved(measured[:, 0] + 1j * measured[:, 1], FS, 100.0, ORDER, FS * OVERSAMPLE)
+        inside = slice(200, -200)  # the filter's start-up and the transform's ends
+        np.testing.assert_allclose(found[inside], z[inside], atol=0.02 * 3.0)
+
+
+@pytest.mark.parametrize("hard_iron", (None, [2e-6, -2.5e-6, 1e-6]))
+def test_a_strike_spin_up_is_read_through_the_magnetometer_filter(hard_iron):
+    """A blade spins the probe to 1000 rad/s (159 Hz) at once: the 100 Hz filter passes a sixth of
+    the turning field and, for ~10 ms, a mixture of the spin before and after. Deconvolved, the
+    roll is right from a millisecond on (measured 0.04-0.6 deg at 1-100 ms, 13 deg at most on the
+    two samples of each step); the division by the response at one frequency had read the spin-up
+    tens of degrees late, and the fill had refused a pair filtered below a fifth of the field."""
+    time_s, gyro, mag, quats = spin_case(spin=1000.0, duration=0.3, start=0.1, stop=0.25, hard_iron=hard_iron)
+    clipped = clipped_axes(gyro, FULL_SCALE)
+    rates, filled = fill_clipped_rates(time_s, gyro, clipped, mag, 100.0, ORDER, FS * OVERSAMPLE)
+    assert filled[clipped[:, 0], 0].all()
+    errors = _attitude_errors_deg(time_s, rates, quats)
+    after = [errors[np.searchsorted(time_s, 0.1 + ms / 1000.0)] for ms in (2, 4, 8, 30, 100)]
+    assert max(after) < 1.5
+    assert errors[-1] < 1.0
 
 
 def test_a_spin_whose_clip_is_broken_by_the_impulse_is_read_whole():

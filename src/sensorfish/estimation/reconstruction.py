@@ -1071,7 +1071,8 @@ class _Spin:
     the transverse pair of each is divided by its filter's response at the spin frequency (the
     one the fill read from the magnetometer's angle, :func:`saturation.fill_clipped_rates`) before
     the window's means. Only samples whose turning field the magnetometer's filter passes nearly
-    whole are used (:func:`saturation.passes_whole`), as for the fill's hard iron.
+    whole are used (:func:`saturation.passes_whole`): the division at one frequency holds for a
+    steady spin alone.
     """
 
     def __init__(self, recording, profile, accel, mag, axis, spin_hz, valid_acc, valid_m):

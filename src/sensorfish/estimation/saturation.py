@@ -17,12 +17,13 @@ which it wobbles once a turn by up to ``|bias| / |projection|``. The magnetomete
 anti-alias filter, a Butterworth low-pass of the device profile's order at the channel's
 bandwidth run at the oversampled rate (:mod:`sensorfish.sensors.instrument`), turns a spinning
 field ``z = b_b + i b_c`` rotating at the signed frequency ``f`` into ``H(f) z``: at 85 Hz
-against a 100 Hz corner
-the projection lags by more than 150 degrees. Dividing by ``H(f)`` at the spin frequency
-(estimated from the measured angle) restores the angle, so that integrating ``w_a`` gives
-the attitude rather than a lagged one. Integrated, ``-d(theta)/dt`` telescopes: the roll
-error at any time is the angle error of the field at that time, not a random walk of the
-per-sample noise.
+against a 100 Hz corner the projection lags by more than 150 degrees, and at 160 Hz a sixth
+of it passes. The pair is deconvolved by ``H`` (:func:`deconvolved`) before its angle is read,
+so that integrating ``w_a`` gives the attitude rather than a lagged one, through a strike's
+spin-up too. Integrated, ``-d(theta)/dt`` telescopes: the roll error at any time is the angle
+error of the field at that time, not a random walk of the per-sample noise; the angle where
+the fill starts (after a spin-up nothing measured) it does not give, which the filter's
+comparison of the transverse pair supplies (``navigation.spinning_magnetometer_model``).
 
 The gyro's unclipped axes need the same correction. Euler's equations for an axisymmetric
 body turn its transverse rate in body axes at ``w_a (I_a - I_t) / I_t``; for a slender probe
@@ -31,8 +32,8 @@ body turn its transverse rate in body axes at ``w_a (I_a - I_t) / I_t``; for a s
 field. The gyro's own anti-alias filter (256 Hz for the Sensor Fish) delays it by ~1.6 ms,
 which at a 50 Hz spin turns the tumble axis by ~30 degrees (measured on ``kaplan_strike``:
 the recorded transverse rate is turned 30 degrees from the truth's) and the integrated long axis
-points the wrong way. Dividing the transverse pair by the gyro filter's ``H(f)`` at the
-field's spin frequency takes that out (to 3 degrees on the same samples).
+points the wrong way. Deconvolving the transverse pair by the gyro filter's ``H`` takes that out
+(to 3 degrees on the same samples).
 """
 
 from __future__ import annotations
@@ -99,7 +100,8 @@ def spin_frequency(time_s, pair, smoothing=17):
 
 
 def passes_whole(spin_hz, bandwidth_hz):
-    """Where a sensor's anti-alias filter passes a field turning at ``spin_hz`` nearly whole:
+    """Where a sensor's anti-alias filter passes a field turning at ``spin_hz`` nearly whole (the
+    re-alignment's windows, which divide by the response at one frequency):
     slower than half its corner (a four-pole Butterworth's gain within 0.3 %; ``bandwidth_hz <= 0``,
     no filter: everywhere). At 160 Hz against a 100 Hz corner it passes a fifth of it."""
     spin_hz = np.asarray(spin_hz, float)
@@ -121,7 +123,10 @@ def spin_centre(field, axis, min_turns=2.0):
     axial value (the plain spin: a circle), which the minimum-norm solution leaves out of the
     transverse pair. Fewer than ``min_turns`` turns of the pair about the centre give 0: an arc
     does not fix a centre. Measured on the 90 synthetic strike passages of the benchmark's two
-    sets (76 spins read): 0.08 uT rms and 0.4 uT at most from the instrument model's hard iron.
+    sets (76 spins read): 0.08 uT rms and 0.4 uT at most from the instrument model's hard iron,
+    fitted to the raw readings slower than half the filter's corner (round 11); the fill now fits
+    the deconvolved readings of the whole run (:func:`fill_clipped_rates`), 0.18 uT rms and 0.9
+    at most from that fit (round 13), so that a spin that stays fast has a centre too.
     """
     field = np.asarray(field, float)
     b, c = (axis + 1) % 3, (axis + 2) % 3
@@ -157,8 +162,9 @@ def fill_clipped_rates(time_s, gyro, clipped, reference, bandwidth_hz, order, fi
     ``spin_hz_out`` (n) is given, it receives that frequency at the samples filled. Each run is
     widened by ``pad`` samples on either side (the gyro's filter transient; runs that then overlap
     are one) and read from ``margin`` samples either side. A run whose projection on the plane
-    normal to the clipped axis is below ``min_projection`` of the field's magnitude (the field
-    nearly along the spin axis: no angle to read) or has non-finite samples is left clipped.
+    normal to the clipped axis, deconvolved (:func:`deconvolved`, about the hard iron), is below
+    ``min_projection`` of the field's magnitude (the field nearly along the spin axis: no angle
+    to read) or has non-finite samples is left clipped.
     Returns ``(rates, filled)``: the rates (n x 3) and the (n x 3) mask of the axes replaced.
     """
     time_s = np.asarray(time_s, float)
