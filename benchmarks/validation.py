@@ -1242,15 +1242,16 @@ diagnosis):
   now comes back after the strike (re-alignment about the Earth's field, a solid constraint and
   the spin axis's readings through the spin, the re-alignment measured during the spin where
   that is better known, the spin-up bridged, the roll through the spin read about the
-  magnetometer's hard iron: 3-25 deg, was 22-134 deg; 58-99 % inside 2 sigma; median 6.9 deg over
-  37 strike passages, `bench_reconstruct.py --strikes 60`, and 7.7 deg over 53 held out, against
-  3 deg: the turn about the Earth's field rests on the accelerometer bias against gravity's 3.7
-  m/s^2 normal to it, or on the velocity change over a window in the spin, rounds 10-11), and the velocity
+  magnetometer's hard iron, the transverse pair compared through its filter and the spin-up
+  deconvolved: 5-16 deg, was 22-134 deg; 65-99.5 % inside 2 sigma; median 4.8 deg over
+  37 strike passages, `bench_reconstruct.py --strikes 60`, and 5.6 deg over 53 held out, against
+  3 deg: the turn about the Earth's field rests on the axial accelerometer against gravity's 3.7
+  m/s^2 normal to it, or on the velocity change over a window in the spin, rounds 10-13), and the velocity
   change lost in the clipped accelerometer samples is now predicted from the tracker's contact law
   and chosen by a hypothesis test on the filter's innovations (round 9), but the position still
-  misses 0.25 m on about half the strike passages (0.04-0.66 m on the bundled ones; median 0.24 m
-  over the 37 and 0.29 m over 53 held-out passages (round 12), was 0.50 / 0.60 m; 0.21 / 0.28 m in round 10,
-  paired 0.99 / 1.01 since: passages with near-equal strike hypotheses shuffle).
+  misses 0.25 m on about half the strike passages (0.05-0.67 m on the bundled ones; median 0.18 m
+  over the 37 and 0.25 m over 53 held-out passages (round 13; 0.24 / 0.29 m in round 12), was 0.50 /
+  0.60 m; passages with near-equal strike hypotheses shuffle between rounds).
 * **Event detection on the synthetic deployments** (`RESULTS.md`, `score_field_data.py`): the
   precision/recall and timing targets are met (strike, scrape, shear, nadir 1.00/1.00; strike peak
   time <= 1.95 ms), with two caveats: the truth's "resolvable" rule applies the detector's own
