@@ -404,27 +404,19 @@ def spinning_magnetometer_model(nom, earth_field, axis, gain, H, predicted):
     a strike's spin-up, faster than anything measures, leaves it off by tens of degrees.
     """
     b, c = (axis + 1) % 3, (axis + 2) % 3
-    Q = rotation_matrix(nom[N_E:N_E + 4])
-    m = Q @ earth_field
     gr, gi = gain[0], gain[1]
+    m = rotation_matrix(nom[N_E:N_E + 4]) @ earth_field
     predicted[0] = gr * m[b] - gi * m[c] + nom[N_BM + b]
     predicted[1] = gi * m[b] + gr * m[c] + nom[N_BM + c]
-    # d m / d dphi = [m x] (magnetometer_jacobian), rows b and c, turned by G
-    Hm = np.zeros((3, 3))
-    Hm[0, 1] = -m[2]
-    Hm[0, 2] = m[1]
-    Hm[1, 0] = m[2]
-    Hm[1, 2] = -m[0]
-    Hm[2, 0] = -m[1]
-    Hm[2, 1] = m[0]
-    for i in range(2):
-        for j in range(NX):
-            H[i, j] = 0.0
-    for j in range(3):
-        H[0, X_TH + j] = gr * Hm[b, j] - gi * Hm[c, j]
-        H[1, X_TH + j] = gi * Hm[b, j] + gr * Hm[c, j]
-    H[0, X_BM + b] = 1.0
-    H[1, X_BM + c] = 1.0
+    # the unfiltered reading's rows b and c (magnetometer_jacobian), turned by G; the hard iron's
+    # columns pass whole
+    H3 = np.zeros((3, NX))
+    magnetometer_jacobian(nom, earth_field, H3)
+    for j in range(NX):
+        H[0, j] = gr * H3[b, j] - gi * H3[c, j]
+        H[1, j] = gi * H3[b, j] + gr * H3[c, j]
+    H[0, X_BM + b], H[0, X_BM + c] = 1.0, 0.0
+    H[1, X_BM + b], H[1, X_BM + c] = 0.0, 1.0
 
 
 @njit(cache=True)

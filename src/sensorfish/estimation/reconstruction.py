@@ -450,8 +450,9 @@ def reconstruct(recording, field, release, *, body=None, fluid=None, settings: F
     rate_var = np.where(unknown_rate, settings.clipped_rate_sd**2, np.where(filled, settings.filled_rate_sd**2, 0.0))
     # the magnetometer was read for the rate; spinning faster than the sensor filters pass
     # faithfully, neither it nor the accelerometer is compared with the per-sample model, except
-    # their spin axis (run_filter's spin_axis_*) where every rate is known: the lever arm's
-    # centripetal term needs the transverse rates a strike's impulse clips
+    # their spin axis (run_filter's spin_axis_*) where every rate is known (the lever arm's
+    # centripetal term needs the transverse rates a strike's impulse clips), and the
+    # magnetometer's transverse pair through its filter at each epoch's last sample
     axis = np.where(filled & ~unknown_rate, np.argmax(filled_axes, axis=1), -1).astype(np.int64)
     spin_axis_acc = np.where(valid_acc, axis, -1)
     spin_axis_mag = np.where(valid_m, axis, -1)
