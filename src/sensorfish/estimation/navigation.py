@@ -655,6 +655,7 @@ def run_filter(time, accel, gyro, gyro_measured, pressure, mag, valid_acc, valid
     omega_b = np.empty(3)
     omega_m = np.empty(3)
     omega_block = np.empty(3)
+    block_rates = np.empty((jacobian_samples + 1, 3))
     pdot1 = np.empty(3)
     udot1 = np.empty(3)
     pdot2 = np.empty(3)
@@ -727,19 +728,19 @@ def run_filter(time, accel, gyro, gyro_measured, pressure, mag, valid_acc, valid
                     hit = True
                 extra += rate_var[i] * (time[i + 1] - time[i]) ** 2
                 extra_v += force_var[i] * (time[i + 1] - time[i]) ** 2 + impulse_var[i]
-            # the block's mean rate, the turn the nominal makes over it: at a filled spin one
-            # sample's rate is off by ~20 rad/s (saturation.py), which over a block turns the
+            # the block's body rates, read once (nothing in the block moves the gyro bias or
+            # scale), and their mean, the turn the nominal makes over the block: at a filled spin
+            # one sample's rate is off by ~20 rad/s (saturation.py), which over a block turns the
             # covariance's axes degrees away from the nominal's, and the magnetometer's updates
             # then leak into the turn about the field that nothing measures
+            for i in range(j0, j1 + 1):
+                corrected_rate(gyro[i], gyro_measured[i], nom, block_rates[i - j0])
             for c in range(3):
                 omega_block[c] = 0.0
-            corrected_rate(gyro[j0], gyro_measured[j0], nom, omega_a)
             for i in range(j0, j1):
-                corrected_rate(gyro[i + 1], gyro_measured[i + 1], nom, omega_b)
                 weight = 0.5 * (time[i + 1] - time[i]) / dt_block
                 for c in range(3):
-                    omega_block[c] += weight * (omega_a[c] + omega_b[c])
-                    omega_a[c] = omega_b[c]
+                    omega_block[c] += weight * (block_rates[i - j0, c] + block_rates[i + 1 - j0, c])
             system_matrix(Jp, Ju, omega_block, nom, par[PAR_TAU_D], par[PAR_TAU_V], F, gyro_measured[j0])
             Phi_sub = transition(F, dt_block, omega_block, eye)
             _process_noise(par, hit, dt_block, nom, Qd)
@@ -756,8 +757,9 @@ def run_filter(time, accel, gyro, gyro_measured, pressure, mag, valid_acc, valid
                     kick = Q @ impulse_dv[i]
                     for c in range(3):
                         nom[N_V + c] += kick[c]
-                corrected_rate(gyro[i], gyro_measured[i], nom, omega_a)
-                corrected_rate(gyro[i + 1], gyro_measured[i + 1], nom, omega_b)
+                for c in range(3):
+                    omega_a[c] = block_rates[i - j0, c]
+                    omega_b[c] = block_rates[i + 1 - j0, c]
                 status = model_rates(time[i], nom, omega_a, body, field, state13, deriv, flow, pdot1, udot1)
                 if status == STATUS_OK:
                     n_ok += 1
@@ -827,7 +829,8 @@ def run_filter(time, accel, gyro, gyro_measured, pressure, mag, valid_acc, valid
                     nom[N_D + c] *= decay
                 for c in range(4):
                     nom[N_E + c] = e_next[c]
-            corrected_rate(gyro[j1], gyro_measured[j1], nom, omega_a)
+            for c in range(3):
+                omega_a[c] = block_rates[j1 - j0, c]
             linearise_model(time[j1], nom, omega_a, body, field, lever_a, Jp, Ju, Jh, state13, deriv,
                                          flow)
         P_prior[k + 1] = P

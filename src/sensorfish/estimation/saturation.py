@@ -157,9 +157,9 @@ def fill_clipped_rates(time_s, gyro, clipped, reference, bandwidth_hz, order, fi
     it (the magnetometer); ``bandwidth_hz``, ``order`` and ``filter_rate_hz`` describe its
     anti-alias filter, ``gyro_bandwidth_hz`` the gyro's (same order and rate; 0: no
     correction of the unclipped axes, module docstring). ``clipped`` is the (n x 3) mask of
-    :func:`clipped_axes`. The spin frequency used for the filter correction is the measured
-    angle's Savitzky-Golay derivative over ``smoothing`` samples (:func:`spin_frequency`); where
-    ``spin_hz_out`` (n) is given, it receives that frequency at the samples filled. Each run is
+    :func:`clipped_axes`. Where ``spin_hz_out`` (n) is given, it receives the spin frequency at
+    the samples filled: the deconvolved angle's Savitzky-Golay derivative over ``smoothing``
+    samples (:func:`spin_frequency`), for the filter's model of the magnetometer's pair. Each run is
     widened by ``pad`` samples on either side (the gyro's filter transient; runs that then overlap
     are one) and read from ``margin`` samples either side. A run whose projection on the plane
     normal to the clipped axis, deconvolved (:func:`deconvolved`, about the hard iron), is below
@@ -194,9 +194,9 @@ def fill_clipped_rates(time_s, gyro, clipped, reference, bandwidth_hz, order, fi
             # not turn, and the filter passes it whole, so the angle is read about the centre of the
             # deconvolved readings (spin_centre)
             t = time_s[lo:hi]
+            sample_rate = 1.0 / np.median(np.diff(t))
             unfiltered = window.copy()
-            z = deconvolved(window[:, b] + 1j * window[:, c], 1.0 / np.median(np.diff(t)), bandwidth_hz, order,
-                            filter_rate_hz)
+            z = deconvolved(window[:, b] + 1j * window[:, c], sample_rate, bandwidth_hz, order, filter_rate_hz)
             unfiltered[:, b], unfiltered[:, c] = z.real, z.imag
             inside = slice(start - lo, stop - lo)
             z_true = z - spin_centre(unfiltered[inside], a)
@@ -208,7 +208,7 @@ def fill_clipped_rates(time_s, gyro, clipped, reference, bandwidth_hz, order, fi
             rho2 = np.abs(z_true) ** 2
             w = rates[lo:hi]
             if gyro_bandwidth_hz > 0.0:
-                tumble = deconvolved(w[:, b] + 1j * w[:, c], 1.0 / np.median(np.diff(t)), gyro_bandwidth_hz, order,
+                tumble = deconvolved(w[:, b] + 1j * w[:, c], sample_rate, gyro_bandwidth_hz, order,
                                      filter_rate_hz)[inside]
                 w[inside, b] = tumble.real
                 w[inside, c] = tumble.imag
