@@ -328,3 +328,66 @@ def test_pressure_jacobian_at_the_edge_of_the_field_stays_on_one_branch(kaplan):
     inward = (edge - nav.port_pressure_model(0.0, below, model, kaplan, par, port, flow, True)) / 0.01
     # across the branches the central difference would be inward + 800 / 0.02 = inward + 4e4 Pa/m
     assert abs(H[0, nav.X_P + 2] - inward) < 0.05 * abs(inward) + 200.0
+
+
+def test_the_magnetometer_delay_is_its_filter_below_the_corner():
+    """The field a constant-rate body reads through the instrument's own 4th-order Butterworth
+    (``scipy.signal.sosfilt``, as ``sensors.instrument`` applies it) is the field ``tau`` earlier,
+    ``exp(tau [w x]) m``, with ``tau`` the analog Butterworth's DC group delay
+    ``sum_k sin((2k - 1) pi / 2n) / w_c`` (4.16 ms at 100 Hz); without the turn it is 5 degrees
+    behind at 23 rad/s."""
+    from scipy import linalg, signal
+
+    from sensorfish.estimation.saturation import group_delay_s
+
+    rate_hz, bandwidth = 2048.0 * 4, 100.0
+    tau = group_delay_s(bandwidth, 4, rate_hz)
+    analog = sum(np.sin((2 * k - 1) * np.pi / 8) for k in range(1, 5)) / (2 * np.pi * bandwidth)
+    assert abs(tau - analog) < 2e-3 * analog
+    omega = np.array([3.0, 20.0, -10.0])
+    D = np.empty((3, 3))
+    nav.filter_delay_turn(omega, tau, D)
+    cross = np.array([[0.0, -omega[2], omega[1]], [omega[2], 0.0, -omega[0]], [-omega[1], omega[0], 0.0]])
+    np.testing.assert_allclose(D, linalg.expm(tau * cross), atol=1e-12)
+    earth = np.array([2.0e-5, 0.3e-5, 4.5e-5])
+    e = np.array([0.1, 0.2, 0.3, 0.9]) / np.linalg.norm([0.1, 0.2, 0.3, 0.9])
+    field = np.empty((8192, 3))
+    step = np.empty(4)
+    for i in range(field.shape[0]):
+        field[i] = rotation_matrix(e) @ earth
+        rotate_body(e, omega / rate_hz, step)
+        e = step.copy()
+    sos = signal.butter(4, bandwidth, fs=rate_hz, output="sos")
+    read = signal.sosfilt(sos, field, axis=0, zi=signal.sosfilt_zi(sos)[:, :, None] * field[0][None, None, :])[0][-1]
+
+    def angle_deg(a, b):
+        return np.degrees(np.arccos(np.clip(a @ b / np.linalg.norm(a) / np.linalg.norm(b), -1.0, 1.0)))
+
+    assert angle_deg(field[-1], read) > 4.5
+    assert angle_deg(D @ field[-1], read) < 0.01
+    nom = nominal_state(2)
+    model = np.empty(3)
+    nav.delayed_magnetometer_model(rotation_matrix(nom[nav.N_E:nav.N_E + 4]), earth, nom, D, model)
+    np.testing.assert_allclose(model, D @ rotation_matrix(nom[nav.N_E:nav.N_E + 4]) @ earth + nom[nav.N_BM:nav.N_BM + 3],
+                               atol=1e-18)
+
+
+def test_the_delayed_magnetometer_jacobian_matches_central_differences():
+    earth = np.array([2.0e-5, 0.3e-5, 4.5e-5])
+    D = np.empty((3, 3))
+    nav.filter_delay_turn(np.array([30.0, -12.0, 8.0]), 4.16e-3, D)
+    nom = nominal_state(3)
+    H = np.zeros((3, nav.NX))
+    nav.delayed_magnetometer_jacobian(nom, earth, D, H)
+
+    def reading(dx):
+        moved = perturb(nom, dx)
+        out = np.empty(3)
+        nav.delayed_magnetometer_model(rotation_matrix(moved[nav.N_E:nav.N_E + 4]), earth, moved, D, out)
+        return out
+
+    for j in list(range(nav.X_TH, nav.X_TH + 3)) + list(range(nav.X_BM, nav.X_BM + 3)):
+        dx = np.zeros(nav.NX)
+        dx[j] = 1e-6 if j < nav.X_BM else 1e-9
+        numeric = (reading(dx) - reading(-dx)) / (2 * dx[j])
+        np.testing.assert_allclose(H[:, j], numeric, atol=1e-6 * np.abs(H).max() + 1e-12)

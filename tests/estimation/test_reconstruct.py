@@ -1,6 +1,7 @@
 """Reconstruction of short synthetic Kaplan passages: accuracy, consistency, robustness and the CLI."""
 
 import json
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -48,6 +49,26 @@ def test_exact_model_and_clean_sensors_are_tracked_to_millimetres(exact_deployme
         assert a["attitude_rmse_deg"] < 0.05
     assert not rec.diagnostics.diverged
     assert sum(rec.diagnostics.rejected.values()) == 0
+
+
+def test_a_measured_spin_is_tracked_through_the_magnetometer_filter(kaplan):
+    """Noise-free sensors but the magnetometer's own 100 Hz filter, released spinning at 25 rad/s
+    (inside the gyro's range): the filter reads the field 4.16 ms late, 6 degrees at this rate
+    (``navigation.filter_delay_turn``). Compared with the delayed field, the release alignment
+    and every update hold the attitude to 0.03 deg (measured); compared with the field at the
+    sample, 4.4 deg."""
+    base = load_profile()
+    clean = base.noise_free()
+    profile = replace(clean, magnetometer=replace(clean.magnetometer, bandwidth_hz=base.magnetometer.bandwidth_hz))
+    model = kaplan.to_flow_field()
+    dep = synthetic_deployment(model, model, RELEASE, 0.8, seed=3, field_pressure=True, profile=profile,
+                               omega=(25.0, 3.0, -2.0))
+    assert np.abs(dep.recording.gyro).max() < profile.gyroscope.range_max
+    rec = reconstruct(dep.recording, dep.model_field, dep.release)
+    a = accuracy(rec.smoothed.time_s, rec.smoothed.position, rec.smoothed.quaternion,
+                 rec.smoothed.velocity_inertial(), dep.truth)
+    assert a["attitude_rmse_deg"] < 0.2
+    assert a["position_rmse_m"] < 0.005
 
 
 def test_noisy_passage_beats_strapdown_and_reports_its_state(deployment):

@@ -59,8 +59,8 @@ ERROR_STATE_NAMES = (
  PAR_ACC_N2, PAR_ACC_LSB_VAR, PAR_ACC_FLOOR_VAR, PAR_P_N2, PAR_P_LSB_VAR, PAR_P_MODEL_VAR,
  PAR_M_N2, PAR_M_LSB_VAR, PAR_M_FLOOR_VAR, PAR_GATE_3, PAR_GATE_1, PAR_RHO_G, PAR_SURFACE_Z, PAR_P_ATM,
  PAR_FIELD_PRESSURE, PAR_USE_MAG, PAR_MIN_VALID, PAR_IMPACT_GYRO, PAR_MAG_EVERY, PAR_Q_VEL, PAR_TAU_V,
- PAR_Q_V, PAR_ACC_GAIN_VAR, PAR_SOLID_VAR, PAR_GATE_2) = range(35)
-PAR_SIZE = 35
+ PAR_Q_V, PAR_ACC_GAIN_VAR, PAR_SOLID_VAR, PAR_GATE_2, PAR_MAG_DELAY) = range(36)
+PAR_SIZE = 36
 
 # measurement groups (columns of the per-epoch diagnostics); the spin-axis groups are the one
 # axis of the accelerometer / magnetometer compared while the gyro's spin is read from the field,
@@ -392,6 +392,58 @@ def magnetometer_jacobian(nom, earth_field, H):
 
 
 @njit(cache=True)
+def filter_delay_turn(omega, delay, D):
+    """``D`` (3 x 3): the turn that takes the Earth's field in body axes back by ``delay`` (s).
+
+    In body axes the field turns as ``dm/dt = -w x m``; at a constant rate ``m(t - tau) =
+    exp(tau [w x]) m(t)`` (Rodrigues' formula). The magnetometer's anti-alias filter is a pure
+    delay ``tau`` below about a fifth of its corner (:func:`saturation.group_delay_s`: 4.16 ms at
+    100 Hz), so a reading at a measured 35 rad/s shows the field 8 degrees behind the attitude
+    at the sample; faster spins are read through the whole response
+    (:func:`spinning_magnetometer_model`).
+    """
+    rate = np.sqrt(omega[0] ** 2 + omega[1] ** 2 + omega[2] ** 2)
+    angle = delay * rate
+    for i in range(3):
+        for j in range(3):
+            D[i, j] = 1.0 if i == j else 0.0
+    if angle < 1e-12:
+        return
+    k = omega / rate
+    s, c1 = np.sin(angle), 1.0 - np.cos(angle)
+    K = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
+    K2 = K @ K
+    for i in range(3):
+        for j in range(3):
+            D[i, j] += s * K[i, j] + c1 * K2[i, j]
+
+
+@njit(cache=True)
+def delayed_magnetometer_model(Q, earth_field, nom, D, predicted):
+    """The magnetometer's reading through its filter's delay, ``m = D Q e_m + b_m``
+    (:func:`filter_delay_turn`; ``Q`` the nominal attitude's matrix)."""
+    for i in range(3):
+        predicted[i] = nom[N_BM + i]
+        for j in range(3):
+            predicted[i] += D[i, j] * (Q[j, 0] * earth_field[0] + Q[j, 1] * earth_field[1] + Q[j, 2] * earth_field[2])
+
+
+@njit(cache=True)
+def delayed_magnetometer_jacobian(nom, earth_field, D, H):
+    """``H`` (3 x NX) of :func:`delayed_magnetometer_model`: the attitude columns of
+    :func:`magnetometer_jacobian` turned by ``D``; the hard iron passes whole."""
+    magnetometer_jacobian(nom, earth_field, H)
+    block = np.zeros((3, 3))
+    for i in range(3):
+        for j in range(3):
+            for m in range(3):
+                block[i, j] += D[i, m] * H[m, X_TH + j]
+    for i in range(3):
+        for j in range(3):
+            H[i, X_TH + j] = block[i, j]
+
+
+@njit(cache=True)
 def spinning_magnetometer_model(nom, earth_field, axis, gain, H, predicted):
     """The magnetometer's transverse pair across ``axis`` as its anti-alias filter reads it while
     the body spins about that axis: ``predicted`` (2) and its Jacobian ``H`` (2 x NX).
@@ -673,6 +725,8 @@ def run_filter(time, accel, gyro, gyro_measured, pressure, mag, valid_acc, valid
     n_mag_axial = np.zeros(3)
     mag_meas = np.zeros(3)
     mag_pred = np.zeros(3)
+    m_pred = np.zeros(3)
+    D_mag = np.eye(3)
     e_next = np.empty(4)
     corrected = np.empty(3)
     solid = np.empty(SOLID_SIZE)
@@ -785,10 +839,11 @@ def run_filter(time, accel, gyro, gyro_measured, pressure, mag, valid_acc, valid
                         p_pred += predicted
                         n_p += 1
                 if use_mag and valid_m[i]:
-                    Q = rotation_matrix(nom[N_E:N_E + 4])
+                    filter_delay_turn(omega_a, par[PAR_MAG_DELAY], D_mag)
+                    delayed_magnetometer_model(rotation_matrix(nom[N_E:N_E + 4]), earth_field, nom, D_mag, m_pred)
                     for c in range(3):
                         mag_meas[c] += mag[i, c]
-                        mag_pred[c] += _field_in_body(Q, earth_field, nom, c)
+                        mag_pred[c] += m_pred[c]
                     n_m += 1
                 elif use_mag and spin_axis_mag[i] >= 0:
                     a = spin_axis_mag[i]
@@ -900,7 +955,9 @@ def run_filter(time, accel, gyro, gyro_measured, pressure, mag, valid_acc, valid
         # magnetometer
         if use_mag and n_m >= minimum and n_m > 0 and (k + 1) % mag_every == 0:
             span = time[i_end] - time[i_start]
-            magnetometer_jacobian(nom, earth_field, H3)
+            corrected_rate(gyro[i_end], gyro_measured[i_end], nom, omega_m)
+            filter_delay_turn(omega_m, par[PAR_MAG_DELAY], D_mag)
+            delayed_magnetometer_jacobian(nom, earth_field, D_mag, H3)
             averaged = n_m * span / epoch_samples
             variance = _mag_mean_variance(par, averaged, n_m)
             for r in range(3):

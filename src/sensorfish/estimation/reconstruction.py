@@ -34,7 +34,7 @@ from . import navigation as nav
 from .attitude import rotate_body, rotation_vector_from_matrix, triad
 from .baselines import model_only, strapdown
 from .kalman import error_state_rts
-from .saturation import clipped_axes, fill_clipped_rates, lowpass_response, passes_whole, runs
+from .saturation import clipped_axes, fill_clipped_rates, group_delay_s, lowpass_response, passes_whole, runs
 from .metrics import inertial_velocity
 
 
@@ -349,7 +349,7 @@ def _still_gyro_bias(time_s, gyro, flags, s0, settings: FilterSettings, gyro_noi
 
 
 def _initial_attitude(recording, field, release, t_field, valid_acc, s0, n, earth_field, gravity, use_mag, lever,
-                      gyro_bias, mean_acceleration=None):
+                      gyro_bias, mean_acceleration=None, mag_delay_s=0.0):
     """In-motion alignment over the first ``n`` samples after release (TRIAD; Black 1964).
 
     The gyro carries every sample's specific force and magnetic field back to the body axes
@@ -360,7 +360,7 @@ def _initial_attitude(recording, field, release, t_field, valid_acc, s0, n, eart
     ``DV/Dt - g`` at the release point, or with ``mean_acceleration - g`` when the model's
     mean inertial acceleration over the window is given (the second pass of :func:`reconstruct`).
     ``lever`` is the accelerometer's position in body axes (:func:`_carried_means`); the gyro's
-    samples are corrected by ``gyro_bias`` (rad/s).
+    samples are corrected by ``gyro_bias`` (rad/s); the magnetometer reads ``mag_delay_s`` late.
     """
     flow = np.empty(FLOW_SIZE)
     status = sample_flow(field, np.asarray(release, float), float(t_field), flow)
@@ -381,7 +381,7 @@ def _initial_attitude(recording, field, release, t_field, valid_acc, s0, n, eart
                  else np.zeros(recording.time_s.shape[0], dtype=bool))
     f_body, m_body, count_f, count_m = _carried_means(
         at_release, recording.time_s, recording.accel, recording.magnetometer, recording.gyro, valid_acc, mag_valid,
-        s0, stop, lever)
+        s0, stop, lever, mag_delay_s=mag_delay_s)
     if not count_f:
         raise InputError("no valid accelerometer sample in the alignment window after release")
     if use_mag and count_m:
@@ -481,12 +481,17 @@ def reconstruct(recording, field, release, *, body=None, fluid=None, settings: F
     impact |= unknown_rate
     t_field = time_s + field_time_offset
 
+    # below a fifth of its corner the magnetometer's filter is a delay (4 ms for the Sensor Fish):
+    # at a measured 35 rad/s the field it reads is 8 degrees behind the attitude at its sample
+    mag_delay = group_delay_s(_bandwidth(recording, profile, "magnetometer"), profile.filter_order,
+                              recording.sample_rate_hz * profile.oversample) if use_mag else 0.0
+
     # initial state
     still = _still_gyro_bias(time_s, gyro, flags, s0, settings, inst.gyro_n, recording.sample_rate_hz)
     gyro_bias0 = np.zeros(3) if still is None else np.array(still["bias_rad_s"])
     alignment = max(1, int(round(settings.alignment_s * recording.sample_rate_hz)))
     e0, flow_velocity = _initial_attitude(recording, field, release, t_field[s0], valid_acc, s0, alignment, earth,
-                                          inst.gravity, use_mag, inst.lever_a, gyro_bias0)
+                                          inst.gravity, use_mag, inst.lever_a, gyro_bias0, mag_delay_s=mag_delay)
     if initial_quaternion is not None:
         e0 = np.asarray(initial_quaternion, dtype=float) / np.linalg.norm(initial_quaternion)
     else:
@@ -499,7 +504,8 @@ def reconstruct(recording, field, release, *, body=None, fluid=None, settings: F
             v_end = rotation_matrix(np.ascontiguousarray(states[-1, 3:7])).T @ states[-1, 7:10]
             mean_acceleration = (v_end - flow_velocity) / (window[1] - window[0])
             e0, _ = _initial_attitude(recording, field, release, t_field[s0], valid_acc, s0, alignment, earth,
-                                      inst.gravity, use_mag, inst.lever_a, gyro_bias0, mean_acceleration)
+                                      inst.gravity, use_mag, inst.lever_a, gyro_bias0, mean_acceleration,
+                                      mag_delay_s=mag_delay)
     nom0 = np.zeros(nav.NOM)
     nom0[nav.N_P:nav.N_P + 3] = release
     nom0[nav.N_E:nav.N_E + 4] = e0
@@ -530,7 +536,7 @@ def reconstruct(recording, field, release, *, body=None, fluid=None, settings: F
     P0[nav.X_V:nav.X_V + 3, nav.X_DV:nav.X_DV + 3] = Q0 @ flow_cov
     P0[nav.X_DV:nav.X_DV + 3, nav.X_V:nav.X_V + 3] = (Q0 @ flow_cov).T
 
-    par = _parameters(settings, inst, field, use_mag)
+    par = _parameters(settings, inst, field, use_mag, mag_delay)
     fixes = sorted(([recovery] if recovery is not None else []) + list(waypoints), key=lambda f: f.time_s)
     epoch_time = time_s[s0 + M * np.arange(n_epochs + 1)]
     fix_epoch = np.array([int(np.argmin(np.abs(epoch_time - f.time_s))) for f in fixes], dtype=np.int64)
@@ -582,13 +588,13 @@ def reconstruct(recording, field, release, *, body=None, fluid=None, settings: F
             strikes.predict(k_pre, nom, omega, P, trial)
         return local + _run_resumed(from_start, arrays, local, n - local, nom, P)
 
-    def window_turn(k_start, n_window, posts, P_posts, force, field_b, force_valid, field_valid, spin_axis):
+    def window_turn(k_start, n_window, posts, P_posts, force, field_b, force_valid, field_valid, spin_axis, field_delay):
         """The correction measured over epochs [k_start, k_start + n_window) from their posts
         (:func:`_window_alignment`) with its predicted sigma (:func:`_turn_sd_deg`), or None."""
         v_start, v_end = inertial_velocity(posts[:, nav.N_E:nav.N_E + 4], posts[:, nav.N_V:nav.N_V + 3])
         turn = _window_alignment(posts[0], t_field, force, field_b, gyro_filled, force_valid, field_valid,
                                  s0 + k_start * M, s0 + (k_start + n_window) * M, v_start, v_end, inst.lever_a,
-                                 inst.gravity, earth, settings.realignment_min_force, gyro_measured)
+                                 inst.gravity, earth, settings.realignment_min_force, gyro_measured, field_delay)
         if turn is not None:
             span_s = epoch_time[k_start + n_window] - epoch_time[k_start]
             turn["turn_sd_deg"] = _turn_sd_deg(posts, P_posts, span_s, inst.gravity, earth, spin_axis)
@@ -596,7 +602,7 @@ def reconstruct(recording, field, release, *, body=None, fluid=None, settings: F
 
     def turn_for(kb, n_window, scratch):
         return window_turn(kb, n_window, scratch["nom_post"][[0, -1]], scratch["P_post"][[0, -1]], accel, mag,
-                           valid_acc, valid_m, None)
+                           valid_acc, valid_m, None, mag_delay)
 
     def spin_turn_for(ka, kb):
         """(epoch, turn) measured over the last readable stretch of the spin in [ka, kb), or None."""
@@ -609,7 +615,7 @@ def reconstruct(recording, field, release, *, body=None, fluid=None, settings: F
         force, field_b = spin.unfiltered(posts[0], t_field, gyro_filled, s0 + kw * M, s0 + (kw + n_window) * M,
                                          inst.lever_a, gyro_measured)
         turn = window_turn(kw, n_window, posts, out["P_post"][[kw, kw + n_window]], force, field_b, spin.valid_acc,
-                           spin.valid_m, int(spin.axis[s0 + kw * M]))
+                           spin.valid_m, int(spin.axis[s0 + kw * M]), 0.0)
         return None if turn is None else (kw, dict(turn, during_spin=True))
 
     episodes = (_realignment_episodes(unknown_rate | filled | impact, unknown_rate, s0, M, E)
@@ -815,7 +821,7 @@ def _bandwidth(recording, profile, sensor):
     return float(recording.metadata.get(f"{sensor}_bandwidth_hz", getattr(profile, sensor).bandwidth_hz))
 
 
-def _parameters(settings: FilterSettings, inst: _Instrument, field, use_mag: bool) -> np.ndarray:
+def _parameters(settings: FilterSettings, inst: _Instrument, field, use_mag: bool, mag_delay_s: float = 0.0) -> np.ndarray:
     par = np.zeros(nav.PAR_SIZE)
     tau = settings.model_error_time_s
     par[nav.PAR_TAU_D] = tau
@@ -854,6 +860,7 @@ def _parameters(settings: FilterSettings, inst: _Instrument, field, use_mag: boo
     par[nav.PAR_MIN_VALID] = settings.min_valid_fraction
     par[nav.PAR_MAG_EVERY] = settings.magnetometer_every
     par[nav.PAR_SOLID_VAR] = settings.solid_constraint_sd**2
+    par[nav.PAR_MAG_DELAY] = mag_delay_s
     return par
 
 
@@ -1121,7 +1128,7 @@ class _Spin:
 
 
 def _window_alignment(nom, time, accel, mag, gyro, valid_acc, valid_m, s_start, s_end, v_start, v_end, lever,
-                      gravity, earth, min_force, measured=None):
+                      gravity, earth, min_force, measured=None, mag_delay_s=0.0):
     """The attitude correction D (true C = C D, C inertial -> body) measured over the samples
     ``[s_start, s_end)``: a TRIAD of window means, the magnetometer primary.
 
@@ -1134,7 +1141,7 @@ def _window_alignment(nom, time, accel, mag, gyro, valid_acc, valid_m, s_start, 
     the turn about the field is undefined and None is returned.
     """
     measured_force, measured_field, n_force, n_field = _carried_means(nom, time, accel, mag, gyro, valid_acc, valid_m,
-                                                                      s_start, s_end, lever, measured)
+                                                                      s_start, s_end, lever, measured, mag_delay_s)
     if n_force < 2 or n_field < 2:
         return None
     expected_force = (v_end - v_start) / (time[s_end] - time[s_start]) - gravity
@@ -1147,18 +1154,21 @@ def _window_alignment(nom, time, accel, mag, gyro, valid_acc, valid_m, s_start, 
     return {"D": D, "force_normal_measured": normal[0], "force_normal_expected": normal[1]}
 
 
-def _carried_means(nom, time, accel, mag, gyro, valid_acc, valid_m, s_start, s_end, lever, measured=None):
+def _carried_means(nom, time, accel, mag, gyro, valid_acc, valid_m, s_start, s_end, lever, measured=None,
+                   mag_delay_s=0.0):
     """Means over the samples ``[s_start, s_end)`` of the specific force and the magnetic field,
     each sample carried by the gyro to the frame in which ``nom``'s attitude holds (see
     :func:`_gyro_carried`): ``C^T (f - b_a - w x (w x r) - w' x r)`` and ``C^T (b - b_m)``,
     with ``nom``'s biases and the accelerometer at ``lever`` (body axes; ``w'`` by central
-    differences). Returns (force mean, field mean, force count, field count); a mean with no
-    valid sample is NaN."""
+    differences); a field read ``mag_delay_s`` late is first turned to its sample's attitude
+    (:func:`navigation.filter_delay_turn`). Returns (force mean, field mean, force count, field
+    count); a mean with no valid sample is NaN."""
     accel_bias = nom[nav.N_BA:nav.N_BA + 3]
     mag_bias = nom[nav.N_BM:nav.N_BM + 3]
     rates, attitudes = _gyro_carried(nom, gyro, time, s_start, s_end, measured)
     lever_terms = _lever_terms(rates, time, s_start, lever)
     force_sum, field_sum = np.zeros(3), np.zeros(3)
+    delay_turn = np.eye(3)
     n_force = n_field = 0
     for i in range(s_start, s_end):
         C = attitudes[i - s_start]
@@ -1166,7 +1176,8 @@ def _carried_means(nom, time, accel, mag, gyro, valid_acc, valid_m, s_start, s_e
             force_sum += C.T @ (accel[i] - accel_bias - lever_terms[i - s_start])
             n_force += 1
         if valid_m[i]:
-            field_sum += C.T @ (mag[i] - mag_bias)
+            nav.filter_delay_turn(rates[i - s_start], mag_delay_s, delay_turn)
+            field_sum += C.T @ (delay_turn.T @ (mag[i] - mag_bias))
             n_field += 1
     with np.errstate(invalid="ignore", divide="ignore"):
         return force_sum / n_force, field_sum / n_field, n_force, n_field

@@ -67,6 +67,17 @@ def lowpass_response(frequency_hz, bandwidth_hz, order, filter_rate_hz):
     return gain * np.exp(1j * np.sign(f) * phase)
 
 
+def group_delay_s(bandwidth_hz, order, filter_rate_hz):
+    """The anti-alias filter's delay (s) well below its corner, where :func:`lowpass_response`
+    is a pure delay: minus its phase's slope at 0.1 % of the corner (0 without a filter). For the
+    Sensor Fish's 4th-order filters: 4.16 ms at the magnetometer's 100 Hz, 1.62 ms at the gyro's
+    256 Hz; within 1 % of that to a fifth of the corner."""
+    if bandwidth_hz <= 0:
+        return 0.0
+    frequency = 1e-3 * bandwidth_hz
+    return float(-np.angle(lowpass_response(frequency, bandwidth_hz, order, filter_rate_hz)) / (2.0 * np.pi * frequency))
+
+
 def deconvolved(pair, sample_rate_hz, bandwidth_hz, order, filter_rate_hz, floor=0.01, pad=64):
     """The complex transverse pair ``pair`` (device samples) before the anti-alias filter: a
     regularised inverse in the frequency domain, ``Y conj(H) / (|H|^2 + floor^2)`` with ``H`` the
