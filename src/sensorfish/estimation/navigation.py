@@ -404,18 +404,18 @@ def filter_delay_turn(omega, delay, D):
     """
     rate = np.sqrt(omega[0] ** 2 + omega[1] ** 2 + omega[2] ** 2)
     angle = delay * rate
-    for i in range(3):
-        for j in range(3):
-            D[i, j] = 1.0 if i == j else 0.0
     if angle < 1e-12:
+        for i in range(3):
+            for j in range(3):
+                D[i, j] = 1.0 if i == j else 0.0
         return
-    k = omega / rate
-    s, c1 = np.sin(angle), 1.0 - np.cos(angle)
-    K = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
-    K2 = K @ K
-    for i in range(3):
-        for j in range(3):
-            D[i, j] += s * K[i, j] + c1 * K2[i, j]
+    # exp(a [k x]) = cos(a) I + sin(a) [k x] + (1 - cos(a)) k k^T for the unit axis k
+    c, s = np.cos(angle), np.sin(angle)
+    k0, k1, k2 = omega[0] / rate, omega[1] / rate, omega[2] / rate
+    D[0, 0], D[1, 1], D[2, 2] = c + (1.0 - c) * k0 * k0, c + (1.0 - c) * k1 * k1, c + (1.0 - c) * k2 * k2
+    D[0, 1], D[1, 0] = (1.0 - c) * k0 * k1 - s * k2, (1.0 - c) * k0 * k1 + s * k2
+    D[0, 2], D[2, 0] = (1.0 - c) * k0 * k2 + s * k1, (1.0 - c) * k0 * k2 - s * k1
+    D[1, 2], D[2, 1] = (1.0 - c) * k1 * k2 - s * k0, (1.0 - c) * k1 * k2 + s * k0
 
 
 @njit(cache=True)
