@@ -331,15 +331,15 @@ def test_the_strike_passage_keeps_its_position(name, bound):
 
 
 @pytest.mark.parametrize("name", (pytest.param("kaplan_strike", marks=pytest.mark.xfail(
-    strict=True, reason="issue 6: the long axis is 4.8 deg rms off through this passage's spin (0.9 in round 12): "
-    "its turn about the Earth's field, which the magnetometer cannot see, now carries an honest sigma (7 deg, "
-    "was 3) once the covariance turns with the nominal, and the axial accelerometer moves it; over the 37 "
-    "strike passages of the bench the attitude improved (benchmarks/RESULTS.md, round 13)")),
+    strict=True, reason="issue 6: the long axis is 4.3 deg rms off through this passage's spin (0.9 in round 12, "
+    "4.8 in round 13): its turn about the Earth's field, which the magnetometer cannot see, now carries an honest "
+    "sigma (7 deg, was 3) once the covariance turns with the nominal, and the axial accelerometer moves it; over "
+    "the 37 strike passages of the bench the attitude improved (benchmarks/RESULTS.md, round 13)")),
                                   pytest.param("kaplan_strikes_saturated", marks=pytest.mark.xfail(
     strict=True, reason="issue 6: the long axis is 11.4 deg rms off through this passage's spin (1.8 before the "
     "strike impulses, 9.4 with them, 18.2 since its re-alignment is measured during the spin, round 10; 15.9 with "
-    "the roll read about the hard iron, round 11; 11.4 with the spin read through the filters, round 13), while "
-    "its position went from 2.93 to 0.18 m"))))
+    "the roll read about the hard iron, round 11; 11.4 with the spin read through the filters, round 13; 8.6 with "
+    "the magnetometer's delay, round 14), while its position went from 2.93 to 1.04 m (0.18 in round 13)"))))
 def test_the_long_axis_is_held_through_the_spin(name):
     """While the gyro's long axis is clipped (1.7 s at up to 30 000 deg/s after the strike) the
     spin axis's accelerometer and magnetometer readings, which the spin does not turn, are

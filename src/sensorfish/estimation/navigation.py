@@ -22,8 +22,8 @@ Design (the reasons are in ``docs/reconstruction.md``):
   the mean of the model's prediction over the same samples: specific force at the
   accelerometer (model acceleration + d + rotation terms - gravity + bias), pressure at the
   port (field pressure where the field has it, hydrostatic otherwise, + bias),
-  magnetometer (Earth's field in body axes + bias), and position fixes. Each group is a
-  gated Joseph-form update (:func:`sensorfish.estimation.kalman.joseph_update`).
+  magnetometer (Earth's field in body axes as its filter delays it, + bias), and position
+  fixes. Each group is a gated Joseph-form update (:func:`sensorfish.estimation.kalman.joseph_update`).
 
 Where the field cannot be sampled (outside the grid, inside a solid) the model falls back to
 "inertial velocity constant" and the disturbance takes the full unmodelled acceleration.
@@ -431,7 +431,8 @@ def delayed_magnetometer_model(Q, earth_field, nom, D, predicted):
 @njit(cache=True)
 def delayed_magnetometer_jacobian(nom, earth_field, D, H):
     """``H`` (3 x NX) of :func:`delayed_magnetometer_model`: the attitude columns of
-    :func:`magnetometer_jacobian` turned by ``D``; the hard iron passes whole."""
+    :func:`magnetometer_jacobian` turned by ``D``; the hard iron passes whole. ``D``'s own
+    dependence on the gyro bias (through the rate; ``tau b_g``, ~2e-5 of the field) is left out."""
     magnetometer_jacobian(nom, earth_field, H)
     block = np.zeros((3, 3))
     for i in range(3):
