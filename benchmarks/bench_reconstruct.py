@@ -133,11 +133,12 @@ def ensemble(count, amplitude=0.2, wavelength=8.0, settings=None):
     return {"cfd_error_rms_m_s": amplitude, "cfd_error_scale_m": wavelength, "summary": summary, "passages": rows}
 
 
-def strike_ensemble(count, settings=None):
+def strike_ensemble(count, settings=None, profile=None):
     """The passages that strike or scrape among releases 0 .. count - 1 of the field_data
     ``kaplan_strike`` scenario (annulus 2.2-3.4 m) and 0 .. count / 2 - 1 of ``kaplan_wall_scrape``
     (3.45-3.7 m), recorded as field_data is (seed 3) and reconstructed as the CLI does: the
-    spread that the four field_data strike passages (releases 1, 55, 12 and wall 7) are draws of."""
+    spread that the four field_data strike passages (releases 1, 55, 12 and wall 7) are draws of.
+    ``profile`` (a ``DeviceProfile``) records the same truths with another device."""
     import copy
     import tempfile
     from dataclasses import replace as replace_dataclass
@@ -156,7 +157,7 @@ def strike_ensemble(count, settings=None):
             raw = copy.deepcopy(scenario.raw)
             raw["deployment"]["release"] = index
             try:
-                dep = synthesise_deployment(replace_dataclass(scenario, raw=raw), seed=3)
+                dep = synthesise_deployment(replace_dataclass(scenario, raw=raw), seed=3, profile=profile)
             except InputError:  # the release point is inside a solid
                 continue
             kinds = set(dep.truth_events["kind"]) if len(dep.truth_events) else set()
@@ -221,6 +222,24 @@ def field_deployments():
     return out
 
 
+def _changed_profile(filters_off, gyro_range):
+    """The default device with the named sensors' anti-alias filters off and another gyro range
+    (None: the default device itself)."""
+    if not filters_off and gyro_range is None:
+        return None
+    from dataclasses import replace as replace_dataclass
+
+    from sensorfish.sensors.instrument import load_profile
+
+    profile = load_profile()
+    for sensor in filters_off:
+        profile = replace_dataclass(profile, **{sensor: replace_dataclass(getattr(profile, sensor), bandwidth_hz=0.0)})
+    if gyro_range is not None:
+        profile = replace_dataclass(profile, gyroscope=replace_dataclass(profile.gyroscope, range_min=-gyro_range,
+                                                                          range_max=gyro_range))
+    return profile
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--minutes", type=float, default=5.0)
@@ -231,9 +250,15 @@ def main():
                         help="only N Kaplan passages with fresh CFD errors and releases (spread of the figures)")
     parser.add_argument("--strikes", type=int, default=0, metavar="N",
                         help="only the strike passages among N (+ N/2 wall) releases of the field_data scenarios")
+    parser.add_argument("--filter-off", action="append", default=[], metavar="SENSOR",
+                        choices=("accelerometer", "gyroscope", "magnetometer", "pressure"),
+                        help="with --strikes: record without this sensor's anti-alias filter (repeatable)")
+    parser.add_argument("--gyro-range-rad-s", type=float, default=None,
+                        help="with --strikes: record with a gyro of this full scale (rad/s)")
     args = parser.parse_args()
     if args.strikes:
-        print(json.dumps({"strikes": strike_ensemble(args.strikes)}, indent=None if args.json else 2))
+        profile = _changed_profile(args.filter_off, args.gyro_range_rad_s)
+        print(json.dumps({"strikes": strike_ensemble(args.strikes, profile=profile)}, indent=None if args.json else 2))
         return
     if args.ensemble:
         print(json.dumps({"ensemble": ensemble(args.ensemble)}, indent=None if args.json else 2))
