@@ -36,6 +36,7 @@ from numba import njit
 
 from ..dynamics.rhs import rigid_body_rhs
 from ..fields.base import FLOW_PRESSURE, FLOW_SIZE, SOLID_DISTANCE, SOLID_NORMAL, SOLID_SIZE, STATUS_OK
+from ..fields.interpolation import rotation_entries
 from ..fields.sampling import sample_flow, sample_solids
 from ..physics.rotation import rotation_matrix
 from .attitude import rotate_body
@@ -396,7 +397,8 @@ def filter_delay_turn(omega, delay, D):
     """``D`` (3 x 3): the turn that takes the Earth's field in body axes back by ``delay`` (s).
 
     In body axes the field turns as ``dm/dt = -w x m``; at a constant rate ``m(t - tau) =
-    exp(tau [w x]) m(t)`` (Rodrigues' formula). The magnetometer's anti-alias filter is a pure
+    exp(tau [w x]) m(t)``: the rotation by ``tau |w|`` about ``w``
+    (:func:`sensorfish.fields.interpolation.rotation_entries`). The magnetometer's anti-alias filter is a pure
     delay ``tau`` below about a fifth of its corner (:func:`saturation.group_delay_s`: 4.16 ms at
     100 Hz), so a reading at a measured 35 rad/s shows the field 8 degrees behind the attitude
     at the sample; faster spins are read through the whole response
@@ -409,13 +411,9 @@ def filter_delay_turn(omega, delay, D):
             for j in range(3):
                 D[i, j] = 1.0 if i == j else 0.0
         return
-    # exp(a [k x]) = cos(a) I + sin(a) [k x] + (1 - cos(a)) k k^T for the unit axis k
-    c, s = np.cos(angle), np.sin(angle)
-    k0, k1, k2 = omega[0] / rate, omega[1] / rate, omega[2] / rate
-    D[0, 0], D[1, 1], D[2, 2] = c + (1.0 - c) * k0 * k0, c + (1.0 - c) * k1 * k1, c + (1.0 - c) * k2 * k2
-    D[0, 1], D[1, 0] = (1.0 - c) * k0 * k1 - s * k2, (1.0 - c) * k0 * k1 + s * k2
-    D[0, 2], D[2, 0] = (1.0 - c) * k0 * k2 + s * k1, (1.0 - c) * k0 * k2 - s * k1
-    D[1, 2], D[2, 1] = (1.0 - c) * k1 * k2 - s * k0, (1.0 - c) * k1 * k2 + s * k0
+    r = rotation_entries(omega[0] / rate, omega[1] / rate, omega[2] / rate, angle)
+    for m in range(9):
+        D[m // 3, m % 3] = r[m]
 
 
 @njit(cache=True)
@@ -807,8 +805,9 @@ def run_filter(time, accel, gyro, gyro_measured, pressure, mag, valid_acc, valid
             Phi_epoch = Phi_sub @ Phi_epoch
             for i in range(j0, j1):
                 dt = time[i + 1] - time[i]
+                # the sample's attitude, which nothing before its rotation step below changes
+                Q = rotation_matrix(nom[N_E:N_E + 4])
                 if impulse_dv[i, 0] != 0.0 or impulse_dv[i, 1] != 0.0 or impulse_dv[i, 2] != 0.0:
-                    Q = rotation_matrix(nom[N_E:N_E + 4])
                     kick = Q @ impulse_dv[i]
                     for c in range(3):
                         nom[N_V + c] += kick[c]
@@ -841,14 +840,13 @@ def run_filter(time, accel, gyro, gyro_measured, pressure, mag, valid_acc, valid
                         n_p += 1
                 if use_mag and valid_m[i]:
                     filter_delay_turn(omega_a, par[PAR_MAG_DELAY], D_mag)
-                    delayed_magnetometer_model(rotation_matrix(nom[N_E:N_E + 4]), earth_field, nom, D_mag, m_pred)
+                    delayed_magnetometer_model(Q, earth_field, nom, D_mag, m_pred)
                     for c in range(3):
                         mag_meas[c] += mag[i, c]
                         mag_pred[c] += m_pred[c]
                     n_m += 1
                 elif use_mag and spin_axis_mag[i] >= 0:
                     a = spin_axis_mag[i]
-                    Q = rotation_matrix(nom[N_E:N_E + 4])
                     mag_axial_meas[a] += mag[i, a]
                     mag_axial_pred[a] += _field_in_body(Q, earth_field, nom, a)
                     n_mag_axial[a] += 1.0
@@ -862,7 +860,6 @@ def run_filter(time, accel, gyro, gyro_measured, pressure, mag, valid_acc, valid
                     nom_mid[c] = nom[c]
                 for c in range(4):
                     nom_mid[N_E + c] = e_next[c]
-                Q = rotation_matrix(nom[N_E:N_E + 4])
                 Q_next = rotation_matrix(e_next)
                 v_inertial = Q.T @ nom[N_V:N_V + 3]
                 # inertial forcing besides the model: d (body axes) and the flow error's decay
@@ -898,7 +895,7 @@ def run_filter(time, accel, gyro, gyro_measured, pressure, mag, valid_acc, valid
             accepted[k + 1, g] = -1
             nis[k + 1, g] = np.nan
         minimum = par[PAR_MIN_VALID] * epoch_samples
-        corrected_rate(gyro[i_end], gyro_measured[i_end], nom, omega_a)
+        # omega_a is the rate at i_end (the last block's end), which the updates below read
         # specific force
         if n_acc >= minimum and n_acc > 0:
             corrected_rate(gyro[i_start], gyro_measured[i_start], nom, omega_b)
@@ -956,8 +953,7 @@ def run_filter(time, accel, gyro, gyro_measured, pressure, mag, valid_acc, valid
         # magnetometer
         if use_mag and n_m >= minimum and n_m > 0 and (k + 1) % mag_every == 0:
             span = time[i_end] - time[i_start]
-            corrected_rate(gyro[i_end], gyro_measured[i_end], nom, omega_m)
-            filter_delay_turn(omega_m, par[PAR_MAG_DELAY], D_mag)
+            filter_delay_turn(omega_a, par[PAR_MAG_DELAY], D_mag)
             delayed_magnetometer_jacobian(nom, earth_field, D_mag, H3)
             averaged = n_m * span / epoch_samples
             variance = _mag_mean_variance(par, averaged, n_m)

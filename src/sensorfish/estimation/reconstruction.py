@@ -615,7 +615,7 @@ def reconstruct(recording, field, release, *, body=None, fluid=None, settings: F
         force, field_b = spin.unfiltered(posts[0], t_field, gyro_filled, s0 + kw * M, s0 + (kw + n_window) * M,
                                          inst.lever_a, gyro_measured)
         turn = window_turn(kw, n_window, posts, out["P_post"][[kw, kw + n_window]], force, field_b, spin.valid_acc,
-                           spin.valid_m, int(spin.axis[s0 + kw * M]), 0.0)
+                           spin.valid_m, int(spin.axis[s0 + kw * M]), 0.0)  # unfiltered: no delay left
         return None if turn is None else (kw, dict(turn, during_spin=True))
 
     episodes = (_realignment_episodes(unknown_rate | filled | impact, unknown_rate, s0, M, E)
@@ -821,7 +821,7 @@ def _bandwidth(recording, profile, sensor):
     return float(recording.metadata.get(f"{sensor}_bandwidth_hz", getattr(profile, sensor).bandwidth_hz))
 
 
-def _parameters(settings: FilterSettings, inst: _Instrument, field, use_mag: bool, mag_delay_s: float = 0.0) -> np.ndarray:
+def _parameters(settings: FilterSettings, inst: _Instrument, field, use_mag: bool, mag_delay_s: float) -> np.ndarray:
     par = np.zeros(nav.PAR_SIZE)
     tau = settings.model_error_time_s
     par[nav.PAR_TAU_D] = tau
