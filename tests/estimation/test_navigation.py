@@ -33,6 +33,7 @@ def nominal_state(seed=0):
     nom[nav.N_SG:nav.N_SG + 3] = rng.normal(0, 0.01, 3)
     nom[nav.N_BM:nav.N_BM + 3] = rng.normal(0, 2e-6, 3)
     nom[nav.N_DV:nav.N_DV + 3] = rng.normal(0, 0.2, 3)
+    nom[nav.N_SM:nav.N_SM + 3] = rng.normal(0, 0.02, 3)
     return nom
 
 
@@ -48,7 +49,7 @@ def difference(a, b):
     attitude_error(b[nav.N_E:nav.N_E + 4].copy(), a[nav.N_E:nav.N_E + 4].copy(), out[nav.X_TH:nav.X_TH + 3])
     for x_slot, n_slot, width in ((nav.X_D, nav.N_D, 3), (nav.X_BA, nav.N_BA, 3), (nav.X_BG, nav.N_BG, 3),
                                   (nav.X_SG, nav.N_SG, 3), (nav.X_BP, nav.N_BP, 1), (nav.X_BM, nav.N_BM, 3),
-                                  (nav.X_DV, nav.N_DV, 3)):
+                                  (nav.X_DV, nav.N_DV, 3), (nav.X_SM, nav.N_SM, 3)):
         out[x_slot:x_slot + width] = a[n_slot:n_slot + width] - b[n_slot:n_slot + width]
     return out
 
@@ -178,7 +179,7 @@ def test_the_spinning_magnetometer_is_the_field_through_its_filter():
         H = np.zeros((2, nav.NX))
         predicted = np.zeros(2)
         nav.spinning_magnetometer_model(nom, earth, axis, gain, H, predicted)
-        m = rotation_matrix(nom[nav.N_E:nav.N_E + 4]) @ earth
+        m = (1.0 + nom[nav.N_SM:nav.N_SM + 3]) * (rotation_matrix(nom[nav.N_E:nav.N_E + 4]) @ earth)
         filtered = complex(*gain) * complex(m[b], m[c])
         np.testing.assert_allclose(predicted, [filtered.real + nom[nav.N_BM + b], filtered.imag + nom[nav.N_BM + c]],
                                    rtol=1e-12)
@@ -220,7 +221,7 @@ def test_measurement_jacobians_match_central_differences(kaplan):
     nav.magnetometer_jacobian(nom, earth, Hm)
 
     def h_mag(n):
-        return rotation_matrix(n[nav.N_E:nav.N_E + 4]) @ earth + n[nav.N_BM:nav.N_BM + 3]
+        return (1.0 + n[nav.N_SM:nav.N_SM + 3]) * (rotation_matrix(n[nav.N_E:nav.N_E + 4]) @ earth) + n[nav.N_BM:nav.N_BM + 3]
 
     par = np.zeros(nav.PAR_SIZE)
     par[nav.PAR_RHO_G] = 1000.0 * 9.80665
@@ -368,8 +369,8 @@ def test_the_magnetometer_delay_is_its_filter_below_the_corner():
     nom = nominal_state(2)
     model = np.empty(3)
     nav.delayed_magnetometer_model(rotation_matrix(nom[nav.N_E:nav.N_E + 4]), earth, nom, D, model)
-    np.testing.assert_allclose(model, D @ rotation_matrix(nom[nav.N_E:nav.N_E + 4]) @ earth + nom[nav.N_BM:nav.N_BM + 3],
-                               atol=1e-18)
+    np.testing.assert_allclose(model, (1.0 + nom[nav.N_SM:nav.N_SM + 3]) * (D @ rotation_matrix(nom[nav.N_E:nav.N_E + 4]) @ earth)
+                               + nom[nav.N_BM:nav.N_BM + 3], atol=1e-18)
 
 
 def test_the_delayed_magnetometer_jacobian_matches_central_differences():
@@ -386,8 +387,8 @@ def test_the_delayed_magnetometer_jacobian_matches_central_differences():
         nav.delayed_magnetometer_model(rotation_matrix(moved[nav.N_E:nav.N_E + 4]), earth, moved, D, out)
         return out
 
-    for j in list(range(nav.X_TH, nav.X_TH + 3)) + list(range(nav.X_BM, nav.X_BM + 3)):
+    for j in list(range(nav.X_TH, nav.X_TH + 3)) + list(range(nav.X_BM, nav.X_BM + 3)) + list(range(nav.X_SM, nav.X_SM + 3)):
         dx = np.zeros(nav.NX)
-        dx[j] = 1e-6 if j < nav.X_BM else 1e-9
+        dx[j] = 1e-9 if nav.X_BM <= j < nav.X_BM + 3 else 1e-6
         numeric = (reading(dx) - reading(-dx)) / (2 * dx[j])
         np.testing.assert_allclose(H[:, j], numeric, atol=1e-6 * np.abs(H).max() + 1e-12)

@@ -331,22 +331,18 @@ def test_the_strike_passage_keeps_its_position(name, bound):
 
 
 @pytest.mark.parametrize("name", (pytest.param("kaplan_strike", marks=pytest.mark.xfail(
-    strict=True, reason="issue 6: the long axis is 4.3 deg rms off through this passage's spin (0.9 in round 12, "
-    "4.8 in round 13): its turn about the Earth's field, which the magnetometer cannot see, now carries an honest "
+    strict=True, reason="issue 6: the long axis is 4.5 deg rms off through this passage's spin (0.9 in round 12, "
+    "4.8 in round 13, 4.3 in round 14): its turn about the Earth's field, which the magnetometer cannot see, now carries an honest "
     "sigma (7 deg, was 3) once the covariance turns with the nominal, and the axial accelerometer moves it; over "
     "the 37 strike passages of the bench the attitude improved (benchmarks/RESULTS.md, round 13)")),
-                                  pytest.param("kaplan_strikes_saturated", marks=pytest.mark.xfail(
-    strict=True, reason="issue 6: the long axis is 11.4 deg rms off through this passage's spin (1.8 before the "
-    "strike impulses, 9.4 with them, 18.2 since its re-alignment is measured during the spin, round 10; 15.9 with "
-    "the roll read about the hard iron, round 11; 11.4 with the spin read through the filters, round 13; 8.6 with "
-    "the magnetometer's delay, round 14), while its position went from 2.93 to 1.04 m (0.18 in round 13)"))))
+                                  "kaplan_strikes_saturated"))
 def test_the_long_axis_is_held_through_the_spin(name):
     """While the gyro's long axis is clipped (1.7 s at up to 30 000 deg/s after the strike) the
     spin axis's accelerometer and magnetometer readings, which the spin does not turn, are
     compared with the model. The long axis's pointing error over the spin (from 0.2 s after
     it starts): measured 2.7 and 1.8 degrees (2.3 and 9.4 since the strike impulses, 1.8 and 18.2 since the
     re-alignment is measured during the spin, 0.9 and 15.9 since the roll is read about the magnetometer's
-    hard iron); 4.6 and 4.7 without them (and without the tumble
+    hard iron; 4.5 and 3.2 since the magnetometer's scale factors are estimated, round 15); 4.6 and 4.7 without them (and without the tumble
     read through the gyro's filter, saturation.py)."""
     rec, truth, _ = _strike_passage(name)
     # one update an epoch through most of the spin's ~100 epochs, counted in its own one-degree group

@@ -20,24 +20,27 @@ from sensorfish.sensors.recording import read_recording
 REPO = Path(__file__).resolve().parents[2]
 
 
-def _passage(name, flow_error_sd):
+def _passage(name, flow_error_sd, **settings):
     recording = read_recording(REPO / "field_data" / name / "recording.h5")
     truth = read_truth_csv(REPO / "field_data" / name / "truth.csv")
     release = truth.position[np.searchsorted(truth.time_s, 1.0)]
     field = load_field(REPO / "cfd_fields" / "kaplan.h5").to_flow_field()
     rec = reconstruct(recording, field, release, release_time=1.0, field_time_offset=-1.0,
-                      settings=FilterSettings(flow_error_sd=flow_error_sd))
+                      settings=FilterSettings(flow_error_sd=flow_error_sd, **settings))
     return rec, truth
+
+
+PASSAGES = {"clean_passage": ("kaplan_clean", 0.07), "cfd_error_passage": ("kaplan_cfd_error", 0.17)}
 
 
 @pytest.fixture(scope="module")
 def clean_passage():
-    return _passage("kaplan_clean", 0.07)
+    return _passage(*PASSAGES["clean_passage"])
 
 
 @pytest.fixture(scope="module")
 def cfd_error_passage():
-    return _passage("kaplan_cfd_error", 0.17)
+    return _passage(*PASSAGES["cfd_error_passage"])
 
 
 def _metrics(track, truth):
@@ -81,3 +84,21 @@ def test_cfd_error_passage_beats_the_better_baseline_threefold(cfd_error_passage
     s = _metrics(rec.smoothed, truth)
     better = min(_metrics(rec.strapdown, truth)["position_rmse_m"], _metrics(rec.model_only, truth)["position_rmse_m"])
     assert s["position_rmse_m"] <= better / 3.0
+
+
+@pytest.mark.parametrize("name", ["clean_passage", "cfd_error_passage"])
+def test_the_magnetometer_scale_factors_are_calibrated_in_flight(name, request):
+    """The filter estimates the magnetometer's per-axis scale factor (soft iron), which the device
+    profile puts at 1-2 % (about 1 uT, a degree of heading): on both passages the smoothed
+    estimate is less than half the device's error away from it, and with the scale factors pinned
+    at zero the attitude is worse."""
+    from sensorfish.estimation import navigation as nav
+    from sensorfish.sensors.instrument import load_profile
+
+    rec, truth = request.getfixturevalue(name)
+    device = np.array(load_profile().magnetometer.scale_factor_error)
+    column = nav.N_SM - nav.N_D  # Track.biases starts at the disturbance
+    estimate = rec.smoothed.biases[-1, column:column + 3]
+    assert np.linalg.norm(estimate - device) < 0.5 * np.linalg.norm(device)
+    pinned, _ = _passage(*PASSAGES[name], magnetometer_scale_sd=1e-9)
+    assert _metrics(rec.smoothed, truth)["attitude_rmse_deg"] < _metrics(pinned.smoothed, truth)["attitude_rmse_deg"]

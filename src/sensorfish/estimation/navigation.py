@@ -9,11 +9,12 @@ Design (the reasons are in ``docs/reconstruction.md``):
   acceleration ``d`` (body axes, first-order Gauss-Markov) that carries model error and
   turbulence. Rotation is integrated from the gyroscope (exact rotation-vector steps).
   The nominal state is propagated at the IMU rate with Heun's method (on the inertial velocity).
-* **Error state** (``NX = 28``): position (inertial, 3), body velocity (3), attitude (a
+* **Error state** (``NX = 31``): position (inertial, 3), body velocity (3), attitude (a
   body-axes rotation vector, :mod:`sensorfish.estimation.attitude`, 3), disturbance
   acceleration (3), accelerometer bias (3), gyro bias (3), gyro scale-factor error (3),
   pressure bias (1), magnetometer bias (3), flow error (inertial velocity added to the
-  field's, first-order Gauss-Markov: the CFD's error, 3).
+  field's, first-order Gauss-Markov: the CFD's error, 3), magnetometer scale-factor error
+  (the soft iron's diagonal, 3: the reading is ``(I + diag(s_m)) Q e_m + b_m``).
 * **Covariance** is propagated every ``jacobian_samples`` IMU samples with a transition
   ``I + F dt + (F dt)^2 / 2``, where the model rows of ``F`` are forward differences of the
   model over position, velocity, attitude and body rate, and the kinematic rows are
@@ -22,7 +23,7 @@ Design (the reasons are in ``docs/reconstruction.md``):
   the mean of the model's prediction over the same samples: specific force at the
   accelerometer (model acceleration + d + rotation terms - gravity + bias), pressure at the
   port (field pressure where the field has it, hydrostatic otherwise, + bias),
-  magnetometer (Earth's field in body axes as its filter delays it, + bias), and position
+  magnetometer (Earth's field in body axes as its filter delays it, scaled, + bias), and position
   fixes. Each group is a gated Joseph-form update (:func:`sensorfish.estimation.kalman.joseph_update`).
 
 Where the field cannot be sampled (outside the grid, inside a solid) the model falls back to
@@ -43,16 +44,16 @@ from .attitude import rotate_body
 from .kalman import joseph_update, symmetrise
 
 # nominal state layout
-N_P, N_E, N_V, N_D, N_BA, N_BG, N_SG, N_BP, N_BM, N_DV = 0, 3, 7, 10, 13, 16, 19, 22, 23, 26
-NOM = 29
+N_P, N_E, N_V, N_D, N_BA, N_BG, N_SG, N_BP, N_BM, N_DV, N_SM = 0, 3, 7, 10, 13, 16, 19, 22, 23, 26, 29
+NOM = 32
 # error state layout
-X_P, X_V, X_TH, X_D, X_BA, X_BG, X_SG, X_BP, X_BM, X_DV = 0, 3, 6, 9, 12, 15, 18, 21, 22, 25
-NX = 28
+X_P, X_V, X_TH, X_D, X_BA, X_BG, X_SG, X_BP, X_BM, X_DV, X_SM = 0, 3, 6, 9, 12, 15, 18, 21, 22, 25, 28
+NX = 31
 ERROR_STATE_NAMES = (
     "x", "y", "z", "u", "v", "w", "att_x", "att_y", "att_z", "d_x", "d_y", "d_z",
     "accel_bias_x", "accel_bias_y", "accel_bias_z", "gyro_bias_x", "gyro_bias_y", "gyro_bias_z",
     "gyro_scale_x", "gyro_scale_y", "gyro_scale_z", "pressure_bias", "mag_bias_x", "mag_bias_y", "mag_bias_z",
-    "flow_error_x", "flow_error_y", "flow_error_z",
+    "flow_error_x", "flow_error_y", "flow_error_z", "mag_scale_x", "mag_scale_y", "mag_scale_z",
 )
 
 # parameter vector of the kernel
@@ -60,8 +61,8 @@ ERROR_STATE_NAMES = (
  PAR_ACC_N2, PAR_ACC_LSB_VAR, PAR_ACC_FLOOR_VAR, PAR_P_N2, PAR_P_LSB_VAR, PAR_P_MODEL_VAR,
  PAR_M_N2, PAR_M_LSB_VAR, PAR_M_FLOOR_VAR, PAR_GATE_3, PAR_GATE_1, PAR_RHO_G, PAR_SURFACE_Z, PAR_P_ATM,
  PAR_FIELD_PRESSURE, PAR_USE_MAG, PAR_MIN_VALID, PAR_IMPACT_GYRO, PAR_MAG_EVERY, PAR_Q_VEL, PAR_TAU_V,
- PAR_Q_V, PAR_ACC_GAIN_VAR, PAR_SOLID_VAR, PAR_GATE_2, PAR_MAG_DELAY) = range(36)
-PAR_SIZE = 36
+ PAR_Q_V, PAR_ACC_GAIN_VAR, PAR_SOLID_VAR, PAR_GATE_2, PAR_MAG_DELAY, PAR_Q_SM) = range(37)
+PAR_SIZE = 37
 
 # measurement groups (columns of the per-epoch diagnostics); the spin-axis groups are the one
 # axis of the accelerometer / magnetometer compared while the gyro's spin is read from the field,
@@ -377,19 +378,23 @@ def accel_jacobian(Jh, omega, nom, H):
 
 @njit(cache=True)
 def magnetometer_jacobian(nom, earth_field, H):
-    """``H`` (3 x NX) of ``m = Q e_m + b_m``: ``Q_true e_m = Q e_m + [(Q e_m) x] dphi``."""
+    """``H`` (3 x NX) of ``m = (I + diag(s_m)) Q e_m + b_m``: ``Q_true e_m = Q e_m + [(Q e_m) x] dphi``."""
     Q = rotation_matrix(nom[N_E:N_E + 4])
     m = Q @ earth_field
     for i in range(3):
         for j in range(NX):
             H[i, j] = 0.0
         H[i, X_BM + i] = 1.0
+        H[i, X_SM + i] = m[i]
     H[0, X_TH + 1] = -m[2]
     H[0, X_TH + 2] = m[1]
     H[1, X_TH + 0] = m[2]
     H[1, X_TH + 2] = -m[0]
     H[2, X_TH + 0] = -m[1]
     H[2, X_TH + 1] = m[0]
+    for i in range(3):
+        for j in range(3):
+            H[i, X_TH + j] *= 1.0 + nom[N_SM + i]
 
 
 @njit(cache=True)
@@ -421,9 +426,10 @@ def delayed_magnetometer_model(Q, earth_field, nom, D, predicted):
     """The magnetometer's reading through its filter's delay, ``m = D Q e_m + b_m``
     (:func:`filter_delay_turn`; ``Q`` the nominal attitude's matrix)."""
     for i in range(3):
-        predicted[i] = nom[N_BM + i]
+        turned = 0.0
         for j in range(3):
-            predicted[i] += D[i, j] * (Q[j, 0] * earth_field[0] + Q[j, 1] * earth_field[1] + Q[j, 2] * earth_field[2])
+            turned += D[i, j] * (Q[j, 0] * earth_field[0] + Q[j, 1] * earth_field[1] + Q[j, 2] * earth_field[2])
+        predicted[i] = nom[N_BM + i] + (1.0 + nom[N_SM + i]) * turned
 
 
 @njit(cache=True)
@@ -432,14 +438,16 @@ def delayed_magnetometer_jacobian(nom, earth_field, D, H):
     :func:`magnetometer_jacobian` turned by ``D``; the hard iron passes whole. ``D``'s own
     dependence on the gyro bias (through the rate; ``tau b_g``, ~2e-5 of the field) is left out."""
     magnetometer_jacobian(nom, earth_field, H)
+    m = rotation_matrix(nom[N_E:N_E + 4]) @ earth_field
     block = np.zeros((3, 3))
     for i in range(3):
         for j in range(3):
-            for m in range(3):
-                block[i, j] += D[i, m] * H[m, X_TH + j]
+            for k in range(3):
+                block[i, j] += D[i, k] * H[k, X_TH + j] / (1.0 + nom[N_SM + k])
     for i in range(3):
         for j in range(3):
-            H[i, X_TH + j] = block[i, j]
+            H[i, X_TH + j] = (1.0 + nom[N_SM + i]) * block[i, j]
+        H[i, X_SM + i] = D[i, 0] * m[0] + D[i, 1] * m[1] + D[i, 2] * m[2]
 
 
 @njit(cache=True)
@@ -457,8 +465,9 @@ def spinning_magnetometer_model(nom, earth_field, axis, gain, H, predicted):
     b, c = (axis + 1) % 3, (axis + 2) % 3
     gr, gi = gain[0], gain[1]
     m = rotation_matrix(nom[N_E:N_E + 4]) @ earth_field
-    predicted[0] = gr * m[b] - gi * m[c] + nom[N_BM + b]
-    predicted[1] = gi * m[b] + gr * m[c] + nom[N_BM + c]
+    mb, mc = (1.0 + nom[N_SM + b]) * m[b], (1.0 + nom[N_SM + c]) * m[c]
+    predicted[0] = gr * mb - gi * mc + nom[N_BM + b]
+    predicted[1] = gi * mb + gr * mc + nom[N_BM + c]
     # the unfiltered reading's rows b and c (magnetometer_jacobian), turned by G; the hard iron's
     # columns pass whole
     H3 = np.zeros((3, NX))
@@ -566,6 +575,7 @@ def inject(nom, dx):
         nom[N_SG + i] += dx[X_SG + i]
         nom[N_BM + i] += dx[X_BM + i]
         nom[N_DV + i] += dx[X_DV + i]
+        nom[N_SM + i] += dx[X_SM + i]
     nom[N_BP] += dx[X_BP]
     e = nom[N_E:N_E + 4].copy()
     rotate_body(e, dx[X_TH:X_TH + 3], nom[N_E:N_E + 4])
@@ -619,6 +629,7 @@ def _process_noise(par, impact, dt, nom, Qd):
         Qd[X_SG + i, X_SG + i] = par[PAR_Q_SG] * dt
         Qd[X_BM + i, X_BM + i] = par[PAR_Q_BM] * dt
         Qd[X_DV + i, X_DV + i] = par[PAR_Q_V] * dt
+        Qd[X_SM + i, X_SM + i] = par[PAR_Q_SM] * dt
     Qd[X_BP, X_BP] = par[PAR_Q_BP] * dt
 
 
@@ -640,7 +651,7 @@ def _mag_mean_variance(par, averaged, n):
 @njit(cache=True)
 def _field_in_body(Q, earth_field, nom, c):
     """Axis ``c`` of the magnetometer's model reading ``Q e_m + b_m``."""
-    return Q[c, 0] * earth_field[0] + Q[c, 1] * earth_field[1] + Q[c, 2] * earth_field[2] + nom[N_BM + c]
+    return (1.0 + nom[N_SM + c]) * (Q[c, 0] * earth_field[0] + Q[c, 1] * earth_field[1] + Q[c, 2] * earth_field[2]) + nom[N_BM + c]
 
 
 @njit(cache=True)

@@ -105,6 +105,8 @@ class FilterSettings:
     pressure_bias_sd: float = 1500.0  # Pa
     pressure_bias_walk: float = 20.0  # Pa/sqrt(s)
     magnetometer_bias_sd: float = 4.0e-6  # T
+    # the soft iron's diagonal (per-axis scale-factor error), estimated: 2 % of 53 uT is a degree
+    magnetometer_scale_sd: float = 0.02
     # robustness
     gate_probability: float = 0.9999
     min_valid_fraction: float = 0.5
@@ -177,7 +179,7 @@ class Track:
     omega_body: np.ndarray
     covariance9: np.ndarray | None = None
     variance: np.ndarray | None = None
-    biases: np.ndarray | None = None  # nominal d, b_a, b_g, s_g, b_p, b_m, dV (16 columns)
+    biases: np.ndarray | None = None  # nominal d, b_a, b_g, s_g, b_p, b_m, dV, s_m (22 columns)
 
     def velocity_inertial(self) -> np.ndarray:
         return inertial_velocity(self.quaternion, self.velocity_body)
@@ -523,6 +525,7 @@ def reconstruct(recording, field, release, *, body=None, fluid=None, settings: F
     sd[nav.X_SG:nav.X_SG + 3] = settings.gyro_scale_sd
     sd[nav.X_BP] = settings.pressure_bias_sd
     sd[nav.X_BM:nav.X_BM + 3] = settings.magnetometer_bias_sd if use_mag else 1e-9
+    sd[nav.X_SM:nav.X_SM + 3] = settings.magnetometer_scale_sd if use_mag else 1e-9
     sd[nav.X_DV:nav.X_DV + 3] = settings.flow_error_sd
     P0 = np.diag(sd**2)
     # the initial velocity is the model's flow at release, so its error is the flow error
@@ -832,6 +835,7 @@ def _parameters(settings: FilterSettings, inst: _Instrument, field, use_mag: boo
     par[nav.PAR_Q_BA] = settings.accel_bias_walk**2
     par[nav.PAR_Q_BG] = settings.gyro_bias_walk**2
     par[nav.PAR_Q_SG] = 1e-8
+    par[nav.PAR_Q_SM] = 1e-8
     par[nav.PAR_Q_BP] = settings.pressure_bias_walk**2
     par[nav.PAR_Q_BM] = 1e-16
     par[nav.PAR_Q_POS] = 1e-8
@@ -1165,6 +1169,7 @@ def _carried_means(nom, time, accel, mag, gyro, valid_acc, valid_m, s_start, s_e
     count); a mean with no valid sample is NaN."""
     accel_bias = nom[nav.N_BA:nav.N_BA + 3]
     mag_bias = nom[nav.N_BM:nav.N_BM + 3]
+    mag_gain = 1.0 + nom[nav.N_SM:nav.N_SM + 3]
     rates, attitudes = _gyro_carried(nom, gyro, time, s_start, s_end, measured)
     lever_terms = _lever_terms(rates, time, s_start, lever)
     force_sum, field_sum = np.zeros(3), np.zeros(3)
@@ -1177,7 +1182,7 @@ def _carried_means(nom, time, accel, mag, gyro, valid_acc, valid_m, s_start, s_e
             n_force += 1
         if valid_m[i]:
             nav.filter_delay_turn(rates[i - s_start], mag_delay_s, delay_turn)
-            field_sum += C.T @ (delay_turn.T @ (mag[i] - mag_bias))
+            field_sum += C.T @ (delay_turn.T @ ((mag[i] - mag_bias) / mag_gain))
             n_field += 1
     with np.errstate(invalid="ignore", divide="ignore"):
         return force_sum / n_force, field_sum / n_field, n_force, n_field
