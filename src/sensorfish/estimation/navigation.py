@@ -381,20 +381,22 @@ def magnetometer_jacobian(nom, earth_field, H):
     """``H`` (3 x NX) of ``m = (I + diag(s_m)) Q e_m + b_m``: ``Q_true e_m = Q e_m + [(Q e_m) x] dphi``."""
     Q = rotation_matrix(nom[N_E:N_E + 4])
     m = Q @ earth_field
+    turn = _cross_matrix(m)
     for i in range(3):
         for j in range(NX):
             H[i, j] = 0.0
+        for j in range(3):
+            H[i, X_TH + j] = (1.0 + nom[N_SM + i]) * turn[i, j]
         H[i, X_BM + i] = 1.0
         H[i, X_SM + i] = m[i]
-    H[0, X_TH + 1] = -m[2]
-    H[0, X_TH + 2] = m[1]
-    H[1, X_TH + 0] = m[2]
-    H[1, X_TH + 2] = -m[0]
-    H[2, X_TH + 0] = -m[1]
-    H[2, X_TH + 1] = m[0]
-    for i in range(3):
-        for j in range(3):
-            H[i, X_TH + j] *= 1.0 + nom[N_SM + i]
+
+
+@njit(cache=True)
+def _cross_matrix(v):
+    """``[v x]``, the matrix of the cross product ``v x .``."""
+    out = np.zeros((3, 3))
+    _add_minus_cross_matrix(out, 0, 0, -v)
+    return out
 
 
 @njit(cache=True)
@@ -423,8 +425,9 @@ def filter_delay_turn(omega, delay, D):
 
 @njit(cache=True)
 def delayed_magnetometer_model(Q, earth_field, nom, D, predicted):
-    """The magnetometer's reading through its filter's delay, ``m = D Q e_m + b_m``
-    (:func:`filter_delay_turn`; ``Q`` the nominal attitude's matrix)."""
+    """The magnetometer's reading through its filter's delay, ``m = (I + diag(s_m)) D Q e_m + b_m``
+    (:func:`filter_delay_turn`; ``Q`` the nominal attitude's matrix; the scale factors act on the
+    sensor's axes, after the turn)."""
     for i in range(3):
         turned = 0.0
         for j in range(3):
@@ -439,15 +442,12 @@ def delayed_magnetometer_jacobian(nom, earth_field, D, H):
     dependence on the gyro bias (through the rate; ``tau b_g``, ~2e-5 of the field) is left out."""
     magnetometer_jacobian(nom, earth_field, H)
     m = rotation_matrix(nom[N_E:N_E + 4]) @ earth_field
-    block = np.zeros((3, 3))
+    turned = D @ _cross_matrix(m)
+    delayed = D @ m
     for i in range(3):
         for j in range(3):
-            for k in range(3):
-                block[i, j] += D[i, k] * H[k, X_TH + j] / (1.0 + nom[N_SM + k])
-    for i in range(3):
-        for j in range(3):
-            H[i, X_TH + j] = (1.0 + nom[N_SM + i]) * block[i, j]
-        H[i, X_SM + i] = D[i, 0] * m[0] + D[i, 1] * m[1] + D[i, 2] * m[2]
+            H[i, X_TH + j] = (1.0 + nom[N_SM + i]) * turned[i, j]
+        H[i, X_SM + i] = delayed[i]
 
 
 @njit(cache=True)
@@ -650,7 +650,7 @@ def _mag_mean_variance(par, averaged, n):
 
 @njit(cache=True)
 def _field_in_body(Q, earth_field, nom, c):
-    """Axis ``c`` of the magnetometer's model reading ``Q e_m + b_m``."""
+    """Axis ``c`` of the magnetometer's model reading ``(I + diag(s_m)) Q e_m + b_m``."""
     return (1.0 + nom[N_SM + c]) * (Q[c, 0] * earth_field[0] + Q[c, 1] * earth_field[1] + Q[c, 2] * earth_field[2]) + nom[N_BM + c]
 
 
