@@ -2,7 +2,9 @@
 
 Writes ``OUT/trajectory.csv`` (smoothed, with 1-sigma columns and the off-diagonal
 position covariances, so the full 3x3 position covariance can be rebuilt), ``OUT/diagnostics.json``
-and, with ``--truth``, ``OUT/metrics.json`` (smoother, filter and both baselines).
+and, with ``--truth``, ``OUT/metrics.json`` (smoother, filter and both baselines); with
+``--sensitivity N``, ``OUT/sensitivity.json`` and ``OUT/sensitivity.csv``: how far the smoothed
+track moves over N re-runs with the tuning perturbed (:mod:`sensorfish.estimation.sensitivity`).
 Layouts: ``docs/reconstruction.md``.
 """
 
@@ -44,6 +46,12 @@ def register(subparsers) -> None:
     p.add_argument("--friction", type=float, default=None,
                    help="Coulomb friction coefficient of the probe on the field's solids (default 0.3)")
     p.add_argument("--truth", default=None, help="truth.csv (docs/reconstruction.md) for metrics.json")
+    p.add_argument("--sensitivity", type=int, default=0, metavar="N",
+                   help="re-run N times with the tuning settings perturbed by --sensitivity-sd and report how far "
+                        "the smoothed track moves (default 0: not run)")
+    p.add_argument("--sensitivity-sd", type=float, default=0.01,
+                   help="relative 1-sigma of each perturbed setting (default 0.01)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the perturbations (default 0)")
     p.add_argument("--out", required=True, help="output directory")
     p.set_defaults(func=run_reconstruct)
 
@@ -55,11 +63,16 @@ def _impacts(recording):
 
 
 def run_reconstruct(args) -> int:
+    from ..errors import InputError
     from ..estimation import FilterSettings, PositionFix, read_truth_csv, reconstruct
     from ..estimation.metrics import to_json
     from ..fields.native import field_from_file
     from ..sensors.recording import read_recording
 
+    if args.sensitivity < 0:
+        raise InputError(f"--sensitivity must be >= 0, got {args.sensitivity}")
+    if not args.sensitivity_sd > 0:
+        raise InputError(f"--sensitivity-sd must be > 0, got {args.sensitivity_sd}")
     recording = read_recording(args.recording)
     field = field_from_file(args.field)
     options = {}
@@ -84,9 +97,19 @@ def run_reconstruct(args) -> int:
         recovery = PositionFix(time_s=t, position=tuple(args.recovery), sigma_m=args.recovery_sigma)
     truth = read_truth_csv(args.truth) if args.truth else None
     impacts = [] if args.no_impacts else _impacts(recording)
-    result = reconstruct(recording, field, tuple(args.release), settings=settings, release_time=args.release_time,
-                         recovery=recovery, release_sigma_m=args.release_sigma, impacts=impacts,
-                         field_time_offset=offset)
+
+    def run(settings, baselines=True):
+        return reconstruct(recording, field, tuple(args.release), settings=settings, release_time=args.release_time,
+                           recovery=recovery, release_sigma_m=args.release_sigma, impacts=impacts,
+                           field_time_offset=offset, baselines=baselines)
+
+    result = run(settings)
+    spread = None
+    if args.sensitivity:
+        from ..estimation.sensitivity import sensitivity
+
+        spread = sensitivity(result, lambda s: run(s, baselines=False), args.sensitivity, args.sensitivity_sd,
+                             args.seed)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     write_trajectory_csv(result.smoothed, out / "trajectory.csv")
@@ -96,6 +119,19 @@ def run_reconstruct(args) -> int:
           f"rejected {sum(d.rejected.values())} measurement groups; wrote {out / 'trajectory.csv'}")
     for item in d.divergence:
         print(f"warning: divergence {item['t_start']:.2f}-{item['t_end']:.2f} s: {item['reason']}")
+    if spread is not None:
+        from ..estimation.output import write_sensitivity_csv
+
+        summary = spread.summary()
+        to_json(summary, out / "sensitivity.json")
+        write_sensitivity_csv(spread, out / "sensitivity.csv")
+        print(f"sensitivity ({spread.runs} runs, settings perturbed by {100 * spread.relative_sd:g} %): the track "
+              f"moves by {summary['position_spread_median_m']:.3f} m and {summary['attitude_spread_median_deg']:.2f} "
+              f"deg (medians)")
+        if summary["position_spread_beyond_sigma_fraction"] > 0.1:
+            print(f"warning: at {100 * summary['position_spread_beyond_sigma_fraction']:.0f} % of epochs the "
+                  "perturbed runs move the position by more than its own 1-sigma: the covariance understates "
+                  "this passage's uncertainty")
     if truth is not None:
         metrics = evaluate(result, truth)
         to_json(metrics, out / "metrics.json")

@@ -46,6 +46,17 @@ def write_trajectory_csv(track, path) -> None:
                    fmt="%.9g")
 
 
+SENSITIVITY_COLUMNS = ("t", "position_spread_m", "attitude_spread_deg", "position_sigma_m")
+
+
+def write_sensitivity_csv(spread, path) -> None:
+    """Per-epoch spread of a :class:`sensorfish.estimation.sensitivity.Sensitivity` (SI, degrees)."""
+    table = np.column_stack([spread.time_s, spread.position_spread_m, spread.attitude_spread_deg,
+                             spread.position_sigma_m])
+    with atomic_path(path, suffix=".csv") as tmp:
+        np.savetxt(tmp, table, delimiter=",", header=",".join(SENSITIVITY_COLUMNS), comments="", fmt="%.9g")
+
+
 def evaluate(reconstruction, truth) -> dict:
     """metrics.json content: accuracy of all four estimates, consistency of the two with covariances."""
     from .metrics import accuracy, consistency

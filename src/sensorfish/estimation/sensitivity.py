@@ -1,0 +1,95 @@
+"""How far a reconstruction moves when its tuning moves by a little.
+
+A passage through saturating strikes is decided by discrete choices (which impulse hypothesis
+scores best over a 0.2 s test, whether and how a spin's attitude is re-aligned) that can sit on a
+near tie: on the bundled ``kaplan_wall_scrape`` a 0.2 % change of one noise setting moves the
+smoothed attitude from 3.5 to 11.7 degrees RMS (benchmarks/RESULTS.md, round 15). The filter's
+covariance describes one branch, not the spread between branches, so this module measures that
+spread directly: the reconstruction is repeated with every tuning setting in :data:`PERTURBED`
+multiplied by ``exp(relative_sd * N(0, 1))`` (one draw per setting and run, from a generator
+seeded explicitly, so the result is the same for the same seed) and each run's smoothed track is
+compared with the nominal one epoch by epoch.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+from typing import Callable
+
+import numpy as np
+
+from ..physics.rotation import rotation_matrix
+
+# the spectral densities, correlation times and sigmas a user sets from judgement, not from a
+# data sheet; the sensors' own noise densities come from the recording or the device profile
+PERTURBED = (
+    "model_error_accel_sd", "model_error_time_s", "flow_error_sd", "flow_error_time_s", "velocity_noise_psd",
+    "accel_floor_sd", "accel_gain_error_sd", "pressure_model_sd", "magnetometer_floor_sd", "initial_velocity_sd",
+    "initial_attitude_sd", "filled_rate_sd", "strike_impulse_sd", "realignment_sd",
+)
+
+
+@dataclass(frozen=True)
+class Sensitivity:
+    """Spread of the smoothed track over ``runs`` perturbed reconstructions (epochs of the nominal).
+
+    ``position_spread_m`` and ``attitude_spread_deg`` are, per epoch, the RMS over the runs of the
+    distance (m) and the rotation angle (deg) between a run's smoothed estimate and the nominal's;
+    ``position_sigma_m`` is the nominal's own 1-sigma radius, ``sqrt(trace(P_pos) / 3)``.
+    """
+
+    runs: int
+    relative_sd: float
+    seed: int
+    time_s: np.ndarray
+    position_spread_m: np.ndarray
+    attitude_spread_deg: np.ndarray
+    position_sigma_m: np.ndarray
+
+    def summary(self) -> dict:
+        """The figures a reader needs: medians and maxima of the spreads, and the fraction of
+        epochs where the position moves by more than the nominal's own 1-sigma."""
+        return {
+            "runs": self.runs, "relative_sd": self.relative_sd, "seed": self.seed,
+            "position_spread_median_m": float(np.median(self.position_spread_m)),
+            "position_spread_max_m": float(np.max(self.position_spread_m)),
+            "attitude_spread_median_deg": float(np.median(self.attitude_spread_deg)),
+            "attitude_spread_max_deg": float(np.max(self.attitude_spread_deg)),
+            "position_spread_beyond_sigma_fraction": float(np.mean(self.position_spread_m > self.position_sigma_m)),
+        }
+
+
+def perturbed_settings(settings, relative_sd: float, rng: np.random.Generator):
+    """``settings`` with each of :data:`PERTURBED` multiplied by ``exp(relative_sd * N(0, 1))``."""
+    if not relative_sd >= 0.0:
+        raise ValueError(f"relative_sd must be >= 0, got {relative_sd}")
+    factors = np.exp(relative_sd * rng.standard_normal(len(PERTURBED)))
+    return replace(settings, **{name: getattr(settings, name) * float(f) for name, f in zip(PERTURBED, factors)})
+
+
+def sensitivity(nominal, rerun: Callable, runs: int, relative_sd: float = 0.01, seed: int = 0) -> Sensitivity:
+    """Spread of ``rerun(settings)`` (a :class:`Reconstruction`) around ``nominal`` over ``runs`` draws.
+
+    ``rerun`` repeats the nominal's call with other settings (baselines are not needed); the
+    draws come from ``numpy.random.default_rng(seed)`` in order, one run after the other.
+    """
+    if runs < 1:
+        raise ValueError(f"runs must be >= 1, got {runs}")
+    reference = nominal.smoothed
+    rotations = [rotation_matrix(np.ascontiguousarray(q)) for q in reference.quaternion]
+    rng = np.random.default_rng(seed)
+    distance2 = np.zeros(reference.time_s.size)
+    angle2 = np.zeros(reference.time_s.size)
+    for _ in range(runs):
+        track = rerun(perturbed_settings(nominal.settings, relative_sd, rng)).smoothed
+        if track.time_s.shape != reference.time_s.shape or not np.array_equal(track.time_s, reference.time_s):
+            raise ValueError("a perturbed run's epochs differ from the nominal's (settings that change the epochs "
+                             "are not perturbed)")
+        distance2 += np.sum((track.position - reference.position) ** 2, axis=1)
+        for k, q in enumerate(track.quaternion):
+            relative = rotation_matrix(np.ascontiguousarray(q)) @ rotations[k].T
+            angle2[k] += np.arccos(np.clip(0.5 * (np.trace(relative) - 1.0), -1.0, 1.0)) ** 2
+    sigma = np.sqrt(np.trace(reference.covariance9[:, 0:3, 0:3], axis1=1, axis2=2) / 3.0)
+    return Sensitivity(runs=runs, relative_sd=relative_sd, seed=seed, time_s=reference.time_s.copy(),
+                       position_spread_m=np.sqrt(distance2 / runs), attitude_spread_deg=np.degrees(np.sqrt(angle2 / runs)),
+                       position_sigma_m=sigma)
