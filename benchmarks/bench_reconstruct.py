@@ -5,6 +5,7 @@
     python benchmarks/bench_reconstruct.py --field-data-only --json   # the field_data deployments only
     python benchmarks/bench_reconstruct.py --ensemble 12 --json       # 12 passages with fresh CFD errors
     python benchmarks/bench_reconstruct.py --strikes 60 --json        # the strike passages among 90 releases
+    python benchmarks/bench_reconstruct.py --strikes 60 --sensitivity 3 --json  # ... and their spread
 
 Speed: a Sensor Fish drifting for ``--minutes`` in a gridded parabolic channel (float32 grid,
 hydrostatic pressure) is simulated, recorded with the full instrument model, then
@@ -133,12 +134,15 @@ def ensemble(count, amplitude=0.2, wavelength=8.0, settings=None):
     return {"cfd_error_rms_m_s": amplitude, "cfd_error_scale_m": wavelength, "summary": summary, "passages": rows}
 
 
-def strike_ensemble(count, settings=None, profile=None):
+def strike_ensemble(count, settings=None, profile=None, sensitivity_runs=0):
     """The passages that strike or scrape among releases 0 .. count - 1 of the field_data
     ``kaplan_strike`` scenario (annulus 2.2-3.4 m) and 0 .. count / 2 - 1 of ``kaplan_wall_scrape``
     (3.45-3.7 m), recorded as field_data is (seed 3) and reconstructed as the CLI does: the
     spread that the four field_data strike passages (releases 1, 55, 12 and wall 7) are draws of.
-    ``profile`` (a ``DeviceProfile``) records the same truths with another device."""
+    ``profile`` (a ``DeviceProfile``) records the same truths with another device.
+    ``sensitivity_runs`` > 0 adds each passage's spread over that many re-runs with the tuning
+    perturbed by 1 % (seed 0, :mod:`sensorfish.estimation.sensitivity`) and the summary of the
+    passages it flags (more than 10 % of epochs beyond sigma, the CLI's warning) and does not."""
     import copy
     import tempfile
     from dataclasses import replace as replace_dataclass
@@ -172,6 +176,13 @@ def strike_ensemble(count, settings=None, profile=None):
             rows.append({"scenario": name, "release": index, "position_rmse_m": a["position_rmse_m"],
                          "attitude_rmse_deg": a["attitude_rmse_deg"], "within_2sigma_all": a["within_2sigma_all"],
                          "diverged": rec.diagnostics.diverged})
+            if sensitivity_runs:
+                from sensorfish.estimation.sensitivity import sensitivity
+
+                spread = sensitivity(rec, lambda s: reconstruct_as_field_data(recording, truth, field, baselines=False,
+                                                                              settings=s), sensitivity_runs).summary()
+                rows[-1]["sensitivity"] = spread
+                rows[-1]["flagged"] = spread["position_spread_beyond_sigma_fraction"] > 0.1
     summary = {"passages": len(rows)}
     for key in ("position_rmse_m", "attitude_rmse_deg", "within_2sigma_all"):
         values = [r[key] for r in rows]
@@ -180,6 +191,15 @@ def strike_ensemble(count, settings=None, profile=None):
     summary["attitude_below_3_deg"] = sum(r["attitude_rmse_deg"] < 3.0 for r in rows)
     summary["attitude_below_10_deg"] = sum(r["attitude_rmse_deg"] < 10.0 for r in rows)
     summary["within_2sigma_in_band"] = sum(0.90 <= r["within_2sigma_all"] <= 0.98 for r in rows)
+    if sensitivity_runs:
+        for label, flagged in (("flagged", True), ("not_flagged", False)):
+            group = [r for r in rows if r["flagged"] == flagged]
+            summary[label] = {"passages": len(group)} if not group else {
+                "passages": len(group),
+                "position_rmse_median_m": float(np.median([r["position_rmse_m"] for r in group])),
+                "attitude_rmse_median_deg": float(np.median([r["attitude_rmse_deg"] for r in group])),
+                "position_below_0.25_m": sum(r["position_rmse_m"] < 0.25 for r in group),
+                "within_2sigma_below_0.9": sum(r["within_2sigma_all"] < 0.9 for r in group)}
     return {"summary": summary, "passages": rows}
 
 
@@ -253,12 +273,14 @@ def main():
     parser.add_argument("--filter-off", action="append", default=[], metavar="SENSOR",
                         choices=("accelerometer", "gyroscope", "magnetometer", "pressure"),
                         help="with --strikes: record without this sensor's anti-alias filter (repeatable)")
+    parser.add_argument("--sensitivity", type=int, default=0, metavar="N",
+                        help="with --strikes: each passage's spread over N re-runs with its tuning perturbed by 1 %%")
     parser.add_argument("--gyro-range-rad-s", type=float, default=None,
                         help="with --strikes: record with a gyro of this full scale (rad/s)")
     args = parser.parse_args()
     if args.strikes:
         profile = _changed_profile(args.filter_off, args.gyro_range_rad_s)
-        print(json.dumps({"strikes": strike_ensemble(args.strikes, profile=profile)}, indent=None if args.json else 2))
+        print(json.dumps({"strikes": strike_ensemble(args.strikes, profile=profile, sensitivity_runs=args.sensitivity)}, indent=None if args.json else 2))
         return
     if args.ensemble:
         print(json.dumps({"ensemble": ensemble(args.ensemble)}, indent=None if args.json else 2))
