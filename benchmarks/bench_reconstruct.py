@@ -182,7 +182,7 @@ def strike_ensemble(count, settings=None, profile=None, sensitivity_runs=0):
                 spread = sensitivity(rec, lambda s: reconstruct_as_field_data(recording, truth, field, baselines=False,
                                                                               settings=s), sensitivity_runs).summary()
                 rows[-1]["sensitivity"] = spread
-                rows[-1]["flagged"] = spread["position_spread_beyond_sigma_fraction"] > 0.1
+                rows[-1]["flagged"] = spread["flagged"]
     summary = {"passages": len(rows)}
     for key in ("position_rmse_m", "attitude_rmse_deg", "within_2sigma_all"):
         values = [r[key] for r in rows]

@@ -58,6 +58,7 @@ def test_a_passage_without_strikes_stays_inside_its_own_sigma():
     summary = spread.summary()
     assert summary["position_spread_beyond_sigma_fraction"] == 0.0
     assert summary["attitude_spread_max_deg"] < 0.5
+    assert not summary["flagged"]
     assert spread.position_spread_m.shape == spread.time_s.shape
 
 
@@ -65,6 +66,7 @@ def test_a_near_tie_in_the_strike_test_is_shown_as_spread():
     summary = _spread("kaplan_wall_scrape").summary()
     assert summary["attitude_spread_median_deg"] > 2.0
     assert summary["position_spread_beyond_sigma_fraction"] > 0.2
+    assert summary["flagged"]
 
 
 def test_cli_writes_the_sensitivity_reproducibly(tmp_path, capsys):

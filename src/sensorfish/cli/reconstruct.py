@@ -14,7 +14,7 @@ import math
 from pathlib import Path
 
 
-from ..estimation.output import evaluate, write_trajectory_csv
+from ..estimation.output import evaluate, write_sensitivity_csv, write_trajectory_csv
 
 
 
@@ -120,15 +120,13 @@ def run_reconstruct(args) -> int:
     for item in d.divergence:
         print(f"warning: divergence {item['t_start']:.2f}-{item['t_end']:.2f} s: {item['reason']}")
     if spread is not None:
-        from ..estimation.output import write_sensitivity_csv
-
         summary = spread.summary()
         to_json(summary, out / "sensitivity.json")
         write_sensitivity_csv(spread, out / "sensitivity.csv")
         print(f"sensitivity ({spread.runs} runs, settings perturbed by {100 * spread.relative_sd:g} %): the track "
               f"moves by {summary['position_spread_median_m']:.3f} m and {summary['attitude_spread_median_deg']:.2f} "
               f"deg (medians)")
-        if summary["position_spread_beyond_sigma_fraction"] > 0.1:
+        if summary["flagged"]:
             print(f"warning: at {100 * summary['position_spread_beyond_sigma_fraction']:.0f} % of epochs the "
                   "perturbed runs move the position by more than its own 1-sigma: the covariance understates "
                   "this passage's uncertainty")

@@ -378,17 +378,9 @@ def accel_jacobian(Jh, omega, nom, H):
 
 @njit(cache=True)
 def magnetometer_jacobian(nom, earth_field, H):
-    """``H`` (3 x NX) of ``m = (I + diag(s_m)) Q e_m + b_m``: ``Q_true e_m = Q e_m + [(Q e_m) x] dphi``."""
-    Q = rotation_matrix(nom[N_E:N_E + 4])
-    m = Q @ earth_field
-    turn = _cross_matrix(m)
-    for i in range(3):
-        for j in range(NX):
-            H[i, j] = 0.0
-        for j in range(3):
-            H[i, X_TH + j] = (1.0 + nom[N_SM + i]) * turn[i, j]
-        H[i, X_BM + i] = 1.0
-        H[i, X_SM + i] = m[i]
+    """``H`` (3 x NX) of the reading without a delay, ``m = (I + diag(s_m)) Q e_m + b_m``
+    (:func:`delayed_magnetometer_jacobian` with ``D = I``)."""
+    delayed_magnetometer_jacobian(nom, earth_field, np.eye(3), H)
 
 
 @njit(cache=True)
@@ -424,29 +416,41 @@ def filter_delay_turn(omega, delay, D):
 
 
 @njit(cache=True)
-def delayed_magnetometer_model(Q, earth_field, nom, D, predicted):
-    """The magnetometer's reading through its filter's delay, ``m = (I + diag(s_m)) D Q e_m + b_m``
-    (:func:`filter_delay_turn`; ``Q`` the nominal attitude's matrix; the scale factors act on the
-    sensor's axes, after the turn)."""
+def _scaled_field(Q, earth_field, nom, D, out):
+    """``(I + diag(s_m)) D Q e_m``: the Earth's field on the magnetometer's axes, turned by ``D``
+    and scaled by the soft iron's diagonal, before the hard iron (``Q`` the attitude's matrix)."""
     for i in range(3):
         turned = 0.0
         for j in range(3):
             turned += D[i, j] * (Q[j, 0] * earth_field[0] + Q[j, 1] * earth_field[1] + Q[j, 2] * earth_field[2])
-        predicted[i] = nom[N_BM + i] + (1.0 + nom[N_SM + i]) * turned
+        out[i] = (1.0 + nom[N_SM + i]) * turned
+
+
+@njit(cache=True)
+def delayed_magnetometer_model(Q, earth_field, nom, D, predicted):
+    """The magnetometer's reading through its filter's delay, ``m = (I + diag(s_m)) D Q e_m + b_m``
+    (:func:`filter_delay_turn`; ``Q`` the nominal attitude's matrix; the scale factors act on the
+    sensor's axes, after the turn; ``D = I``: the reading without a delay)."""
+    _scaled_field(Q, earth_field, nom, D, predicted)
+    for i in range(3):
+        predicted[i] += nom[N_BM + i]
 
 
 @njit(cache=True)
 def delayed_magnetometer_jacobian(nom, earth_field, D, H):
-    """``H`` (3 x NX) of :func:`delayed_magnetometer_model`: the attitude columns of
-    :func:`magnetometer_jacobian` turned by ``D``; the hard iron passes whole. ``D``'s own
-    dependence on the gyro bias (through the rate; ``tau b_g``, ~2e-5 of the field) is left out."""
-    magnetometer_jacobian(nom, earth_field, H)
+    """``H`` (3 x NX) of :func:`delayed_magnetometer_model`: ``Q_true e_m = Q e_m + [(Q e_m) x] dphi``
+    turned by ``D`` and scaled on the attitude columns, ``D Q e_m`` on the scale factors' own, the
+    hard iron whole. ``D``'s own dependence on the gyro bias (through the rate; ``tau b_g``, ~2e-5
+    of the field) is left out."""
     m = rotation_matrix(nom[N_E:N_E + 4]) @ earth_field
     turned = D @ _cross_matrix(m)
     delayed = D @ m
     for i in range(3):
+        for j in range(NX):
+            H[i, j] = 0.0
         for j in range(3):
             H[i, X_TH + j] = (1.0 + nom[N_SM + i]) * turned[i, j]
+        H[i, X_BM + i] = 1.0
         H[i, X_SM + i] = delayed[i]
 
 
@@ -464,10 +468,10 @@ def spinning_magnetometer_model(nom, earth_field, axis, gain, H, predicted):
     """
     b, c = (axis + 1) % 3, (axis + 2) % 3
     gr, gi = gain[0], gain[1]
-    m = rotation_matrix(nom[N_E:N_E + 4]) @ earth_field
-    mb, mc = (1.0 + nom[N_SM + b]) * m[b], (1.0 + nom[N_SM + c]) * m[c]
-    predicted[0] = gr * mb - gi * mc + nom[N_BM + b]
-    predicted[1] = gi * mb + gr * mc + nom[N_BM + c]
+    m = np.empty(3)
+    _scaled_field(rotation_matrix(nom[N_E:N_E + 4]), earth_field, nom, np.eye(3), m)
+    predicted[0] = gr * m[b] - gi * m[c] + nom[N_BM + b]
+    predicted[1] = gi * m[b] + gr * m[c] + nom[N_BM + c]
     # the unfiltered reading's rows b and c (magnetometer_jacobian), turned by G; the hard iron's
     # columns pass whole
     H3 = np.zeros((3, NX))
@@ -649,12 +653,6 @@ def _mag_mean_variance(par, averaged, n):
 
 
 @njit(cache=True)
-def _field_in_body(Q, earth_field, nom, c):
-    """Axis ``c`` of the magnetometer's model reading ``(I + diag(s_m)) Q e_m + b_m``."""
-    return (1.0 + nom[N_SM + c]) * (Q[c, 0] * earth_field[0] + Q[c, 1] * earth_field[1] + Q[c, 2] * earth_field[2]) + nom[N_BM + c]
-
-
-@njit(cache=True)
 def _tangential(omega_end, omega_start, span, lever, out):
     """The lever arm's ``w' x r`` with ``w'`` the epoch's mean rate change (the per-sample
     specific force carries ``w x (w x r)``)."""
@@ -737,6 +735,7 @@ def run_filter(time, accel, gyro, gyro_measured, pressure, mag, valid_acc, valid
     mag_pred = np.zeros(3)
     m_pred = np.zeros(3)
     D_mag = np.eye(3)
+    no_delay = np.eye(3)
     e_next = np.empty(4)
     corrected = np.empty(3)
     solid = np.empty(SOLID_SIZE)
@@ -859,7 +858,9 @@ def run_filter(time, accel, gyro, gyro_measured, pressure, mag, valid_acc, valid
                 elif use_mag and spin_axis_mag[i] >= 0:
                     a = spin_axis_mag[i]
                     mag_axial_meas[a] += mag[i, a]
-                    mag_axial_pred[a] += _field_in_body(Q, earth_field, nom, a)
+                    # the spin axis's component, which the spin does not turn: no delay
+                    delayed_magnetometer_model(Q, earth_field, nom, no_delay, m_pred)
+                    mag_axial_pred[a] += m_pred[a]
                     n_mag_axial[a] += 1.0
                 # Heun step of position and of the inertial velocity, taken to the body axes of the
                 # exact rotation step: integrating the body velocity's -w x v with Heun at a

@@ -18,7 +18,7 @@ from typing import Callable
 
 import numpy as np
 
-from ..physics.rotation import rotation_matrix
+from .attitude import attitude_errors
 
 # the spectral densities, correlation times and sigmas a user sets from judgement, not from a
 # data sheet; the sensors' own noise densities come from the recording or the device profile
@@ -27,6 +27,8 @@ PERTURBED = (
     "accel_floor_sd", "accel_gain_error_sd", "pressure_model_sd", "magnetometer_floor_sd", "initial_velocity_sd",
     "initial_attitude_sd", "filled_rate_sd", "strike_impulse_sd", "realignment_sd",
 )
+# a track is flagged when the runs move it beyond its own 1-sigma at more than this fraction of epochs
+FLAG_FRACTION = 0.1
 
 
 @dataclass(frozen=True)
@@ -48,14 +50,16 @@ class Sensitivity:
 
     def summary(self) -> dict:
         """The figures a reader needs: medians and maxima of the spreads, and the fraction of
-        epochs where the position moves by more than the nominal's own 1-sigma."""
+        epochs where the position moves by more than the nominal's own 1-sigma (``flagged`` above
+        :data:`FLAG_FRACTION`)."""
+        beyond = float(np.mean(self.position_spread_m > self.position_sigma_m))
         return {
             "runs": self.runs, "relative_sd": self.relative_sd, "seed": self.seed,
             "position_spread_median_m": float(np.median(self.position_spread_m)),
             "position_spread_max_m": float(np.max(self.position_spread_m)),
             "attitude_spread_median_deg": float(np.median(self.attitude_spread_deg)),
             "attitude_spread_max_deg": float(np.max(self.attitude_spread_deg)),
-            "position_spread_beyond_sigma_fraction": float(np.mean(self.position_spread_m > self.position_sigma_m)),
+            "position_spread_beyond_sigma_fraction": beyond, "flagged": beyond > FLAG_FRACTION,
         }
 
 
@@ -76,7 +80,6 @@ def sensitivity(nominal, rerun: Callable, runs: int, relative_sd: float = 0.01, 
     if runs < 1:
         raise ValueError(f"runs must be >= 1, got {runs}")
     reference = nominal.smoothed
-    rotations = [rotation_matrix(np.ascontiguousarray(q)) for q in reference.quaternion]
     rng = np.random.default_rng(seed)
     distance2 = np.zeros(reference.time_s.size)
     angle2 = np.zeros(reference.time_s.size)
@@ -86,9 +89,7 @@ def sensitivity(nominal, rerun: Callable, runs: int, relative_sd: float = 0.01, 
             raise ValueError("a perturbed run's epochs differ from the nominal's (settings that change the epochs "
                              "are not perturbed)")
         distance2 += np.sum((track.position - reference.position) ** 2, axis=1)
-        for k, q in enumerate(track.quaternion):
-            relative = rotation_matrix(np.ascontiguousarray(q)) @ rotations[k].T
-            angle2[k] += np.arccos(np.clip(0.5 * (np.trace(relative) - 1.0), -1.0, 1.0)) ** 2
+        angle2 += np.sum(attitude_errors(reference.quaternion, track.quaternion) ** 2, axis=1)
     sigma = np.sqrt(np.trace(reference.covariance9[:, 0:3, 0:3], axis1=1, axis2=2) / 3.0)
     return Sensitivity(runs=runs, relative_sd=relative_sd, seed=seed, time_s=reference.time_s.copy(),
                        position_spread_m=np.sqrt(distance2 / runs), attitude_spread_deg=np.degrees(np.sqrt(angle2 / runs)),
