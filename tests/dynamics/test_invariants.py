@@ -168,3 +168,40 @@ def test_energy_never_created_with_drag():
     energy = 0.5 * np.einsum("ni,ij,nj->n", states[:, 7:], M, states[:, 7:])
     assert np.all(np.diff(energy) <= 1e-12 * energy[0])
     assert energy[-1] < 0.5 * energy[0]
+
+
+@pytest.mark.parametrize("body", [sensor_fish(), Body("spheroid", 0.004, 0.001, 2.2e-6, center_of_mass=(2e-4, 0.0, 1e-4),
+                                                     hydrodynamics="low_re")], ids=["sensor_fish", "low_re_spheroid"])
+def test_a_uniform_flow_offset_is_a_moving_frame(body):
+    """Galilean invariance: a body at velocity v in the flow V + c accelerates as one at v - c in
+    the flow V seen from a frame moving at c (``flow_in_translating_frame``), to rounding; the
+    body-axes velocity rate differs by the turn of the body axes, -w x (Q c). The flow is curved
+    (velocity, gradient and vorticity gradient all nonzero), so without the frame's unsteady term
+    (grad V) c the two differ by the flow acceleration that a neutrally buoyant body follows."""
+    from sensorfish.dynamics.rhs import RHS_SCRATCH, rigid_body_rhs, rigid_body_rhs_sampled
+    from sensorfish.fields.base import FLOW_SIZE
+    from sensorfish.fields.sampling import flow_in_translating_frame, sample_flow
+
+    model = body_model(body, Fluid())
+    offset = np.array([0.3, -0.2, 0.15])
+    curved = dict(peak=4.0, half_width=0.5, centre=0.1, flow_axis=0, shear_axis=1)
+    field = analytic.parabolic(**curved, base=(1.0, 0.0, 0.5))
+    shifted = analytic.parabolic(**curved, base=(1.0 + offset[0], offset[1], 0.5 + offset[2]))
+    state = initial_state([0.2, 0.3, -0.1], quaternion_from_euler(0.4, -0.3, 1.1), [1.5, 0.4, -0.2], [6.0, -4.0, 9.0])
+    Q = rotation_matrix(state[3:7])
+    expected = np.empty(13)
+    assert rigid_body_rhs(0.0, state, model, shifted, expected, np.empty(FLOW_SIZE)) == 0
+    moving = state.copy()
+    moving[7:10] -= Q @ offset
+    flow = np.empty(FLOW_SIZE)
+    sample_flow(field, moving[0:3], 0.0, flow)
+    flow_in_translating_frame(flow, offset)
+    got = np.empty(13)
+    rigid_body_rhs_sampled(moving, model, flow, got, np.empty(RHS_SCRATCH))
+    turn = np.cross(state[10:13], Q @ offset)
+    assert np.allclose(got[7:10] - turn, expected[7:10], rtol=0, atol=1e-10 * np.abs(expected[7:10]).max())
+    assert np.allclose(got[10:13], expected[10:13], rtol=0, atol=1e-10 * np.abs(expected[10:13]).max())
+    # the unsteady term is what makes it hold: without it the rate is off by ~ (grad V) c
+    sample_flow(field, moving[0:3], 0.0, flow)
+    rigid_body_rhs_sampled(moving, model, flow, got, np.empty(RHS_SCRATCH))
+    assert np.abs(got[7:10] - turn - expected[7:10]).max() > 0.1

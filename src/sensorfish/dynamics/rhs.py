@@ -182,6 +182,15 @@ def rigid_body_rhs_into(t, state, body, field, deriv, flow, work):
         for i in range(STATE_SIZE):
             deriv[i] = np.nan
         return status
+    rigid_body_rhs_sampled(state, body, flow, deriv, work)
+    return STATUS_OK
+
+
+@njit(cache=True, _nrt=False)
+def rigid_body_rhs_sampled(state, body, flow, deriv, work):
+    """``rigid_body_rhs_into`` for a flow already sampled at ``state[0:3]`` (``flow``, the layout
+    of :mod:`sensorfish.fields.base`), e.g. one seen from a moving frame
+    (:func:`sensorfish.fields.sampling.flow_in_translating_frame`)."""
     Q = work[_Q:_Q + 9].reshape((3, 3))
     G_b = work[_GB:_GB + 9].reshape((3, 3))
     G_e = flow[FLOW_GRADIENT:FLOW_GRADIENT + 9].reshape((3, 3))
@@ -276,4 +285,3 @@ def rigid_body_rhs_into(t, state, body, field, deriv, flow, work):
     quaternion_rate(e, w, deriv[3:7])                                # eq. 4.5
     for i in range(6):
         deriv[7 + i] = nu_dot[i]
-    return STATUS_OK

@@ -3,7 +3,7 @@
 Design (the reasons are in ``docs/reconstruction.md``):
 
 * **Process model.** Translation is the 6-DOF hydrodynamic model of the body in the field
-  at the estimated position (:func:`sensorfish.dynamics.rhs.rigid_body_rhs`: drag, added
+  at the estimated position (:func:`sensorfish.dynamics.rhs.rigid_body_rhs_sampled`: drag, added
   mass, lift, gravity/buoyancy, Froude-Krylov, relative to the interpolated flow), with the
   body rates taken from the bias- and scale-corrected gyroscope, plus a disturbance
   acceleration ``d`` (body axes, first-order Gauss-Markov) that carries model error and
@@ -35,10 +35,10 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from ..dynamics.rhs import rigid_body_rhs
+from ..dynamics.rhs import RHS_SCRATCH, rigid_body_rhs_sampled
 from ..fields.base import FLOW_PRESSURE, FLOW_SIZE, SOLID_DISTANCE, SOLID_NORMAL, SOLID_SIZE, STATUS_OK
 from ..fields.interpolation import rotation_entries
-from ..fields.sampling import sample_flow, sample_solids
+from ..fields.sampling import flow_in_translating_frame, sample_flow, sample_solids
 from ..physics.rotation import rotation_matrix
 from .attitude import rotate_body
 from .kalman import joseph_update, symmetrise
@@ -98,8 +98,10 @@ def model_rates(t, nom, omega, body, field, state13, deriv, flow, pdot, udot):
 
     ``udot`` excludes the disturbance ``d``. The flow is the field's plus the estimated flow
     error ``dV`` (inertial, locally uniform): by Galilean invariance the body's inertial
-    acceleration in ``V + dV`` at velocity ``v`` equals that in ``V`` at ``v - dV``, so the
-    model is evaluated at ``v' = v - Q dV`` and ``udot = udot' - w x (Q dV)``. Where the
+    acceleration in ``V + dV`` at velocity ``v`` equals that at ``v - dV`` in the flow seen from
+    a frame moving at ``dV`` (:func:`sensorfish.fields.sampling.flow_in_translating_frame`,
+    which adds the unsteady ``(grad V) dV`` the flow's acceleration gains), so the model is
+    evaluated at ``v' = v - Q dV`` and ``udot = udot' - w x (Q dV)``. Where the
     field cannot be sampled the body keeps its inertial velocity (``udot = -w x v``), the
     neutral fallback of a drifting probe.
     """
@@ -111,7 +113,10 @@ def model_rates(t, nom, omega, body, field, state13, deriv, flow, pdot, udot):
         state13[10 + i] = omega[i]
     for i in range(4):
         state13[3 + i] = nom[N_E + i]
-    status = rigid_body_rhs(t, state13, body, field, deriv, flow)
+    status = sample_flow(field, state13[0:3], t, flow)
+    if status == STATUS_OK:
+        flow_in_translating_frame(flow, nom[N_DV:N_DV + 3])
+        rigid_body_rhs_sampled(state13, body, flow, deriv, np.empty(RHS_SCRATCH))
     v = nom[N_V:N_V + 3]
     if status == STATUS_OK:
         for i in range(3):
