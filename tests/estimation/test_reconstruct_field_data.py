@@ -76,14 +76,30 @@ def test_clean_passage_is_not_under_confident(clean_passage):
     assert _metrics(rec.smoothed, truth)["within_2sigma_all"] <= 0.98
 
 
-@pytest.mark.xfail(strict=True, reason="issue 6: measured 0.17 m against a model-only baseline of 0.15 m "
-                   "(benchmarks/RESULTS.md, section Reconstruction, round 7: the same on the baseline's span); "
-                   "the smoother is not a third of it on this file")
+@pytest.mark.xfail(strict=True, reason="issue 6: measured 0.113 m (0.099 m on the baseline's own span) against a "
+                   "model-only baseline of 0.149 m since the flow error is read in its moving frame (0.17 m in "
+                   "round 7 to 15; benchmarks/RESULTS.md, section Reconstruction, round 16); the smoother is not a "
+                   "third of it on this file")
 def test_cfd_error_passage_beats_the_better_baseline_threefold(cfd_error_passage):
     rec, truth = cfd_error_passage
     s = _metrics(rec.smoothed, truth)
     better = min(_metrics(rec.strapdown, truth)["position_rmse_m"], _metrics(rec.model_only, truth)["position_rmse_m"])
     assert s["position_rmse_m"] <= better / 3.0
+
+
+def test_the_flow_error_is_seen_by_the_accelerometer(cfd_error_passage):
+    """A velocity error dV of the field adds (grad V) dV to the flow's acceleration, which the
+    probe follows and the accelerometer measures: with it in the model (the flow error read in
+    a frame moving at dV) the smoother beats the model-only baseline on the baseline's own span,
+    0.099 m against 0.149 m (round 16); without it, 0.155 m (the flow error moved only the slip)."""
+    rec, truth = cfd_error_passage
+    valid = np.all(np.isfinite(rec.model_only.position), axis=1)
+    end = rec.model_only.time_s[valid][-1]
+    s = rec.smoothed
+    span = s.time_s <= end
+    smoothed = accuracy(s.time_s[span], s.position[span], s.quaternion[span], s.velocity_inertial()[span], truth)
+    assert smoothed["coverage"] == 1.0
+    assert smoothed["position_rmse_m"] < 0.75 * _metrics(rec.model_only, truth)["position_rmse_m"]
 
 
 @pytest.mark.parametrize("name", ["clean_passage", "cfd_error_passage"])
