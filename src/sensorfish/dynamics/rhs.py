@@ -175,7 +175,10 @@ def rigid_body_rhs_into(t, state, body, field, deriv, flow, work):
     Compiled without reference counting (``_nrt=False``; it allocates nothing, and its helpers
     are inlined into it): otherwise every call increfs and decrefs each array of its
     arguments (the body and field tuples hold over twenty), atomic updates that perf showed
-    to be about two thirds of its time.
+    to be about two thirds of its time. The equations themselves are
+    :func:`rigid_body_rhs_sampled`, an ordinary compiled call (also without reference
+    counting): inlined at Numba's IR level it doubled the tracker's time per step, passive
+    tracers' included (benchmarks/RESULTS.md, reconstruction round 16).
     """
     status = sample_flow(field, state[0:3], t, flow)
     if status != STATUS_OK:
