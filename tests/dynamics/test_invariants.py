@@ -174,13 +174,16 @@ def test_energy_never_created_with_drag():
                                                      hydrodynamics="low_re")], ids=["sensor_fish", "low_re_spheroid"])
 def test_a_uniform_flow_offset_is_a_moving_frame(body):
     """Galilean invariance: a body at velocity v in the flow V + c accelerates as one at v - c in
-    the flow V seen from a frame moving at c (``flow_in_translating_frame``), to rounding; the
-    body-axes velocity rate differs by the turn of the body axes, -w x (Q c). The flow is curved
-    (velocity, gradient and vorticity gradient all nonzero), so without the frame's unsteady term
-    (grad V) c the two differ by the flow acceleration that a neutrally buoyant body follows."""
+    the flow V seen from a frame moving at c, which is V(x' + c t): the same sample but unsteady,
+    dV/dt += (grad V) c and d(omega)/dt += (grad omega) c; to rounding, and the body-axes velocity
+    rate differs by the turn of the body axes, -w x (Q c). The flow is curved (velocity, gradient
+    and vorticity gradient all nonzero), so without the frame's unsteady term (grad V) c the two
+    differ by the flow acceleration that a neutrally buoyant body follows. The filter's model
+    (``navigation.model_rates``) takes the simpler, equal form: V's sample with c added to its
+    velocity, at v."""
     from sensorfish.dynamics.rhs import RHS_SCRATCH, rigid_body_rhs, rigid_body_rhs_sampled
-    from sensorfish.fields.base import FLOW_SIZE
-    from sensorfish.fields.sampling import flow_in_translating_frame, sample_flow
+    from sensorfish.fields.base import FLOW_DVDT, FLOW_DVORTICITY_DT, FLOW_GRADIENT, FLOW_SIZE, FLOW_VORTICITY_GRAD
+    from sensorfish.fields.sampling import sample_flow
 
     model = body_model(body, Fluid())
     offset = np.array([0.3, -0.2, 0.15])
@@ -195,12 +198,18 @@ def test_a_uniform_flow_offset_is_a_moving_frame(body):
     moving[7:10] -= Q @ offset
     flow = np.empty(FLOW_SIZE)
     sample_flow(field, moving[0:3], 0.0, flow)
-    flow_in_translating_frame(flow, offset)
+    flow[FLOW_DVDT:FLOW_DVDT + 3] += flow[FLOW_GRADIENT:FLOW_GRADIENT + 9].reshape(3, 3) @ offset
+    flow[FLOW_DVORTICITY_DT:FLOW_DVORTICITY_DT + 3] += flow[FLOW_VORTICITY_GRAD:FLOW_VORTICITY_GRAD + 9].reshape(3, 3) @ offset
     got = np.empty(13)
     rigid_body_rhs_sampled(moving, model, flow, got, np.empty(RHS_SCRATCH))
     turn = np.cross(state[10:13], Q @ offset)
     assert np.allclose(got[7:10] - turn, expected[7:10], rtol=0, atol=1e-10 * np.abs(expected[7:10]).max())
     assert np.allclose(got[10:13], expected[10:13], rtol=0, atol=1e-10 * np.abs(expected[10:13]).max())
+    # the filter's form: the offset added to the sample's velocity, at the body's own velocity
+    sample_flow(field, state[0:3], 0.0, flow)
+    flow[0:3] += offset
+    rigid_body_rhs_sampled(state, model, flow, got, np.empty(RHS_SCRATCH))
+    assert np.allclose(got[7:13], expected[7:13], rtol=0, atol=1e-10 * np.abs(expected[7:13]).max())
     # the unsteady term is what makes it hold: without it the rate is off by ~ (grad V) c
     sample_flow(field, moving[0:3], 0.0, flow)
     rigid_body_rhs_sampled(moving, model, flow, got, np.empty(RHS_SCRATCH))

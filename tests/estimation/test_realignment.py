@@ -319,7 +319,7 @@ def test_the_strike_impulse_from_the_contact_law_keeps_the_position(name, withou
 @pytest.mark.parametrize("name,bound", (
     ("kaplan_strike", 0.1),
     pytest.param("kaplan_strikes_saturated", 0.6, marks=pytest.mark.xfail(strict=True, reason=(
-        "issue 6: 1.66 m since the flow error is read in its moving frame (round 16), 1.04 m since the magnetometer "
+        "issue 6: 1.66 m since the flow error adds (grad V) dV to the flow acceleration (round 16), 1.04 m since the magnetometer "
         "is read through its filter's delay (0.18 m in round 13, "
         "0.214 in round 10): the strike hypothesis chosen now ends its 0.2 s test 0.26 m off (the round 13 "
         "one 0.51 m) but the estimate then follows the draft tube's flow from there at ~0.7 m/s off the "
@@ -339,7 +339,7 @@ def test_the_strike_passage_keeps_its_position(name, bound):
     "sigma (7 deg, was 3) once the covariance turns with the nominal, and the axial accelerometer moves it; over "
     "the 37 strike passages of the bench the attitude improved (benchmarks/RESULTS.md, round 13)")),
                                   pytest.param("kaplan_strikes_saturated", marks=pytest.mark.xfail(
-    strict=True, reason="issue 6: 15.0 deg rms since the flow error is read in its moving frame (round 16; 3.2 in "
+    strict=True, reason="issue 6: 15.0 deg rms since the flow error adds (grad V) dV to the flow acceleration (round 16; 3.2 in "
     "round 15, 8.6 in round 14, 15.9 in round 11): a single strike passage, which moves by several times with any "
     "model change; over the 37 and 54 strike passages of the bench that change moved the attitude by 1.07 "
     "(benchmarks/RESULTS.md, round 16)"))))
@@ -350,7 +350,7 @@ def test_the_long_axis_is_held_through_the_spin(name):
     it starts): measured 2.7 and 1.8 degrees (2.3 and 9.4 since the strike impulses, 1.8 and 18.2 since the
     re-alignment is measured during the spin, 0.9 and 15.9 since the roll is read about the magnetometer's
     hard iron; 4.5 and 3.2 since the magnetometer's scale factors are estimated, round 15; 4.3 and 15.0 since the
-    flow error is read in its moving frame, round 16); 4.6 and 4.7 without them (and without the tumble
+    flow error adds (grad V) dV to the flow acceleration, round 16); 4.6 and 4.7 without them (and without the tumble
     read through the gyro's filter, saturation.py)."""
     rec, truth, _ = _strike_passage(name)
     # one update an epoch through most of the spin's ~100 epochs, counted in its own one-degree group

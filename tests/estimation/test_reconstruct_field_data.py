@@ -77,7 +77,7 @@ def test_clean_passage_is_not_under_confident(clean_passage):
 
 
 @pytest.mark.xfail(strict=True, reason="issue 6: measured 0.113 m (0.099 m on the baseline's own span) against a "
-                   "model-only baseline of 0.149 m since the flow error is read in its moving frame (0.17 m in "
+                   "model-only baseline of 0.149 m since the flow error adds (grad V) dV to the flow acceleration (0.17 m in "
                    "round 7 to 15; benchmarks/RESULTS.md, section Reconstruction, round 16); the smoother is not a "
                    "third of it on this file")
 def test_cfd_error_passage_beats_the_better_baseline_threefold(cfd_error_passage):
@@ -89,8 +89,8 @@ def test_cfd_error_passage_beats_the_better_baseline_threefold(cfd_error_passage
 
 def test_the_flow_error_is_seen_by_the_accelerometer(cfd_error_passage):
     """A velocity error dV of the field adds (grad V) dV to the flow's acceleration, which the
-    probe follows and the accelerometer measures: with it in the model (the flow error read in
-    a frame moving at dV) the smoother beats the model-only baseline on the baseline's own span,
+    probe follows and the accelerometer measures: with it in the model (the field's sample with dV
+    added to its velocity) the smoother beats the model-only baseline on the baseline's own span,
     0.099 m against 0.149 m (round 16); without it, 0.155 m (the flow error moved only the slip)."""
     rec, truth = cfd_error_passage
     valid = np.all(np.isfinite(rec.model_only.position), axis=1)

@@ -192,8 +192,8 @@ def rigid_body_rhs_into(t, state, body, field, deriv, flow, work):
 @njit(cache=True, _nrt=False)
 def rigid_body_rhs_sampled(state, body, flow, deriv, work):
     """``rigid_body_rhs_into`` for a flow already sampled at ``state[0:3]`` (``flow``, the layout
-    of :mod:`sensorfish.fields.base`), e.g. one seen from a moving frame
-    (:func:`sensorfish.fields.sampling.flow_in_translating_frame`)."""
+    of :mod:`sensorfish.fields.base`), e.g. one the filter adds its flow-error estimate to
+    (:func:`sensorfish.estimation.navigation.model_rates`)."""
     Q = work[_Q:_Q + 9].reshape((3, 3))
     G_b = work[_GB:_GB + 9].reshape((3, 3))
     G_e = flow[FLOW_GRADIENT:FLOW_GRADIENT + 9].reshape((3, 3))

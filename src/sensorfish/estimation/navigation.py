@@ -36,9 +36,9 @@ import numpy as np
 from numba import njit
 
 from ..dynamics.rhs import RHS_SCRATCH, rigid_body_rhs_sampled
-from ..fields.base import FLOW_PRESSURE, FLOW_SIZE, SOLID_DISTANCE, SOLID_NORMAL, SOLID_SIZE, STATUS_OK
+from ..fields.base import FLOW_PRESSURE, FLOW_SIZE, FLOW_VELOCITY, SOLID_DISTANCE, SOLID_NORMAL, SOLID_SIZE, STATUS_OK
 from ..fields.interpolation import rotation_entries
-from ..fields.sampling import flow_in_translating_frame, sample_flow, sample_solids
+from ..fields.sampling import sample_flow, sample_solids
 from ..physics.rotation import rotation_matrix
 from .attitude import rotate_body
 from .kalman import joseph_update, symmetrise
@@ -97,36 +97,32 @@ def model_rates(t, nom, omega, body, field, state13, deriv, flow, pdot, udot):
     """Model position rate (inertial) and body-velocity rate at the nominal state; returns the status.
 
     ``udot`` excludes the disturbance ``d``. The flow is the field's plus the estimated flow
-    error ``dV`` (inertial, locally uniform): by Galilean invariance the body's inertial
-    acceleration in ``V + dV`` at velocity ``v`` equals that at ``v - dV`` in the flow seen from
-    a frame moving at ``dV`` (:func:`sensorfish.fields.sampling.flow_in_translating_frame`,
-    which adds the unsteady ``(grad V) dV`` the flow's acceleration gains), so the model is
-    evaluated at ``v' = v - Q dV`` and ``udot = udot' - w x (Q dV)``. Where the
-    field cannot be sampled the body keeps its inertial velocity (``udot = -w x v``), the
-    neutral fallback of a drifting probe.
+    error ``dV`` (inertial, locally uniform): the field's sample with ``dV`` added to its
+    velocity and its gradients and rates kept, so that the drag reads the velocity relative to
+    ``V + dV`` and the Froude-Krylov and added-mass forces the flow acceleration
+    ``(grad V)(V + dV)``, whose ``(grad V) dV`` makes the flow error visible to the
+    accelerometer wherever the field has gradients (the same accelerations as the field seen
+    from a frame moving at ``dV``: ``tests/dynamics/test_invariants.py``). Where the field cannot
+    be sampled the body keeps its inertial velocity (``udot = -w x v``), the neutral fallback of
+    a drifting probe.
     """
     Q = rotation_matrix(nom[N_E:N_E + 4])
-    shift = Q @ nom[N_DV:N_DV + 3]
+    v = nom[N_V:N_V + 3]
     for i in range(3):
         state13[i] = nom[N_P + i]
-        state13[7 + i] = nom[N_V + i] - shift[i]
+        state13[7 + i] = v[i]
         state13[10 + i] = omega[i]
+        pdot[i] = Q[0, i] * v[0] + Q[1, i] * v[1] + Q[2, i] * v[2]
     for i in range(4):
         state13[3 + i] = nom[N_E + i]
     status = sample_flow(field, state13[0:3], t, flow)
     if status == STATUS_OK:
-        flow_in_translating_frame(flow, nom[N_DV:N_DV + 3])
-        rigid_body_rhs_sampled(state13, body, flow, deriv, np.empty(RHS_SCRATCH))
-    v = nom[N_V:N_V + 3]
-    if status == STATUS_OK:
         for i in range(3):
-            pdot[i] = Q[0, i] * v[0] + Q[1, i] * v[1] + Q[2, i] * v[2]
-        udot[0] = deriv[7] - (omega[1] * shift[2] - omega[2] * shift[1])
-        udot[1] = deriv[8] - (omega[2] * shift[0] - omega[0] * shift[2])
-        udot[2] = deriv[9] - (omega[0] * shift[1] - omega[1] * shift[0])
+            flow[FLOW_VELOCITY + i] += nom[N_DV + i]
+        rigid_body_rhs_sampled(state13, body, flow, deriv, np.empty(RHS_SCRATCH))
+        for i in range(3):
+            udot[i] = deriv[7 + i]
         return status
-    for i in range(3):
-        pdot[i] = Q[0, i] * v[0] + Q[1, i] * v[1] + Q[2, i] * v[2]
     udot[0] = -(omega[1] * v[2] - omega[2] * v[1])
     udot[1] = -(omega[2] * v[0] - omega[0] * v[2])
     udot[2] = -(omega[0] * v[1] - omega[1] * v[0])

@@ -13,11 +13,7 @@ from numba import njit, prange
 
 from .analytic import sample_analytic
 from .base import (
-    FLOW_DVDT,
-    FLOW_DVORTICITY_DT,
-    FLOW_GRADIENT,
     FLOW_SIZE,
-    FLOW_VORTICITY_GRAD,
     KIND_GRID,
     NO_SOLID_TAG,
     SOLID_DISTANCE,
@@ -51,28 +47,6 @@ def sample_flow_first_order(field, position, time, out):
     if field.kind < KIND_GRID:
         return sample_analytic(field.kind, field.params, position, time, out)
     return sample_grid_flow_first_order(field, position, time, out)
-
-
-@njit(cache=True, inline="always")
-def flow_in_translating_frame(flow, frame_velocity):
-    """Turn a flow sample of ``V`` into the sample, at the same point, of ``V + c`` seen from a
-    frame translating at the uniform velocity ``c`` (inertial, m/s); in place.
-
-    In that frame the flow is ``V(x' + c t)``: the same velocity, gradients and pressure at the
-    point, but unsteady, ``dV/dt += (grad V) c`` and ``d(omega)/dt += (grad omega) c``. A body
-    moving at ``v`` in ``V + c`` has the accelerations of one moving at ``v - c`` in this
-    sample (Galilean invariance), including the flow's acceleration ``(grad V)(V + c)`` that the
-    Froude-Krylov and added-mass forces read (seed 001 eqs. 3.11-3.14); dropping the unsteady
-    term would leave out the ``(grad V) c`` that a uniform velocity error adds to them.
-    """
-    for i in range(3):
-        acc_v = 0.0
-        acc_w = 0.0
-        for j in range(3):
-            acc_v += flow[FLOW_GRADIENT + 3 * i + j] * frame_velocity[j]
-            acc_w += flow[FLOW_VORTICITY_GRAD + 3 * i + j] * frame_velocity[j]
-        flow[FLOW_DVDT + i] += acc_v
-        flow[FLOW_DVORTICITY_DT + i] += acc_w
 
 
 @njit(cache=True, inline="always")
