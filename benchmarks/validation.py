@@ -934,7 +934,7 @@ def estimation_checks() -> list[Check]:
     P_ours = predict_covariance(P, F, Q)
     x_ours = F @ x
     innovation = z - h(x_ours)
-    _, nis = joseph_update(x_ours, P_ours, innovation, jac(x_ours), R, 0.0)
+    _, nis, _ = joseph_update(x_ours, P_ours, innovation, jac(x_ours), R, 0.0)
     rows.append(difference("Joseph-form EKF update, nonlinear range measurement: largest state / covariance difference",
                            float(max(np.max(np.abs(x_ours - ekf.x)), np.max(np.abs(P_ours - ekf.P)))), 1e-9,
                            src + ": ExtendedKalmanFilter"))

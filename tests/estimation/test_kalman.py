@@ -3,7 +3,7 @@
 import numpy as np
 from filterpy.kalman import ExtendedKalmanFilter, KalmanFilter, rts_smoother
 
-from sensorfish.estimation.kalman import (error_state_rts, joseph_update, linear_error_state_filter,
+from sensorfish.estimation.kalman import (error_state_rts, innovation_log_likelihood, joseph_update, linear_error_state_filter,
                                           predict_covariance, rts_smooth)
 
 
@@ -95,12 +95,14 @@ def test_joseph_update_equals_filterpy_ekf_on_a_nonlinear_measurement():
     P_ours = predict_covariance(P, F, Q)
     x_ours = F @ x
     innovation = z - h(x_ours)
-    ok, nis = joseph_update(x_ours, P_ours, innovation, jac(x_ours), R, 0.0)
+    ok, nis, log_det = joseph_update(x_ours, P_ours, innovation, jac(x_ours), R, 0.0)
     assert ok
     np.testing.assert_allclose(x_ours, ekf.x, atol=1e-9, rtol=0)
     np.testing.assert_allclose(P_ours, ekf.P, atol=1e-9, rtol=0)
     S = ekf.S
     assert abs(nis - innovation @ np.linalg.solve(S, innovation)) < 1e-9
+    # the innovation's log-likelihood, by which reconstruct chooses the model error, is filterpy's
+    assert abs(innovation_log_likelihood(nis, log_det, 2) - ekf.log_likelihood) < 1e-9
 
 
 def test_gate_rejects_an_outlier_and_leaves_the_state_alone():
@@ -108,6 +110,6 @@ def test_gate_rejects_an_outlier_and_leaves_the_state_alone():
     x = np.zeros(2)
     H = np.eye(2)
     R = 0.01 * np.eye(2)
-    ok, nis = joseph_update(x, P, np.array([30.0, 0.0]), H, R, 13.8)
+    ok, nis, _ = joseph_update(x, P, np.array([30.0, 0.0]), H, R, 13.8)
     assert not ok and nis > 13.8
     assert np.all(x == 0.0) and np.all(P == np.eye(2))

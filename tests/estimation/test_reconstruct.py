@@ -202,7 +202,8 @@ def test_cli_reports_bad_release_as_input_error(tmp_path, exact_deployment, caps
 
 
 @pytest.mark.parametrize("flag,value,message", (("--restitution", "1.5", "contact_restitution"),
-                                                ("--friction", "-0.1", "contact_friction")))
+                                                ("--friction", "-0.1", "contact_friction"),
+                                                ("--model-error-scales", "0", "model_error_scales")))
 def test_cli_reports_bad_contact_coefficients(tmp_path, exact_deployment, capsys, flag, value, message):
     recording = tmp_path / "rec.h5"
     write_recording_hdf5(exact_deployment.recording, recording)

@@ -45,6 +45,9 @@ def register(subparsers) -> None:
                    help="coefficient of restitution of the probe on the field's solids (default 0.5, the tracker's)")
     p.add_argument("--friction", type=float, default=None,
                    help="Coulomb friction coefficient of the probe on the field's solids (default 0.3)")
+    p.add_argument("--model-error-scales", type=float, nargs="+", default=None, metavar="S",
+                   help="candidate multipliers of the model-error and flow-error sigmas; the likeliest over the "
+                        "first 30 s is used (default: 1 alone; docs/reconstruction.md)")
     p.add_argument("--truth", default=None, help="truth.csv (docs/reconstruction.md) for metrics.json")
     p.add_argument("--sensitivity", type=int, default=0, metavar="N",
                    help="re-run N times with the tuning settings perturbed by --sensitivity-sd and report how far "
@@ -87,6 +90,8 @@ def run_reconstruct(args) -> int:
         options["jacobian_samples"] = math.gcd(args.epoch_samples, 8)
     if args.no_magnetometer:
         options["use_magnetometer"] = False
+    if args.model_error_scales is not None:
+        options["model_error_scales"] = tuple(args.model_error_scales)
     settings = FilterSettings(**options)
     offset = args.field_time_offset
     if offset is None:

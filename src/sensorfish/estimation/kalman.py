@@ -11,7 +11,9 @@ Inertial, and Multisensor Integrated Navigation Systems", 2nd ed., sections 3.2 
   symmetric positive semi-definite for any gain, unlike ``(I - K H) P``;
 * the normalised innovation squared ``y^T S^-1 y`` (Mahalanobis distance squared, chi-square
   with ``dim(y)`` degrees of freedom when the filter is consistent; Bar-Shalom 5.4.2), used
-  for gating;
+  for gating, and with ``log det S`` the innovation's log-likelihood
+  ``-(y^T S^-1 y + log det S + dim(y) log 2 pi) / 2`` (Bar-Shalom eq. 5.2.5-3, the measurements'
+  likelihood given the model, whose sum over a run the model's noise levels are chosen by);
 * the Rauch-Tung-Striebel backward pass (Rauch, Tung & Striebel 1965; Bar-Shalom eq.
   8.6.2-1 to 8.6.2-5): ``C_k = P_k F_k^T (P^-_{k+1})^-1``,
   ``x^s_k = x_k + C_k (x^s_{k+1} - x^-_{k+1})``,
@@ -52,8 +54,8 @@ def joseph_update(x, P, innovation, H, R, gate):
 
     ``innovation`` is ``z - h(x)`` at the current ``x``; ``H`` its Jacobian. With
     ``gate > 0`` an innovation whose squared Mahalanobis distance ``y^T S^-1 y`` exceeds
-    ``gate`` is rejected (``x`` and ``P`` untouched). Returns ``(accepted, nis)``;
-    a non-finite or singular innovation covariance is rejected with ``nis = inf``.
+    ``gate`` is rejected (``x`` and ``P`` untouched). Returns ``(accepted, nis, log_det_S)``;
+    a non-finite or singular innovation covariance is rejected with ``nis = log_det_S = inf``.
     """
     n = P.shape[0]
     PHt = P @ H.T
@@ -61,19 +63,27 @@ def joseph_update(x, P, innovation, H, R, gate):
     symmetrise(S)
     for i in range(S.shape[0]):
         if not np.isfinite(S[i, i]) or S[i, i] <= 0.0 or not np.isfinite(innovation[i]):
-            return False, np.inf
+            return False, np.inf, np.inf
+    sign, log_det = np.linalg.slogdet(S)
+    if not sign > 0.0:
+        return False, np.inf, np.inf
     Sinv_y = np.linalg.solve(S, innovation)
     nis = 0.0
     for i in range(innovation.shape[0]):
         nis += innovation[i] * Sinv_y[i]
     if gate > 0.0 and not nis <= gate:
-        return False, nis
+        return False, nis, log_det
     K = np.linalg.solve(S, PHt.T).T  # S is symmetric: K = P H^T S^-1
     x += K @ innovation
     I_KH = np.eye(n) - K @ H
     P[:, :] = I_KH @ P @ I_KH.T + K @ R @ K.T
     symmetrise(P)
-    return True, nis
+    return True, nis, log_det
+
+
+def innovation_log_likelihood(nis, log_det_S, dof):
+    """``-(nis + log det S + dof log 2 pi) / 2``: the log-density of an innovation (Bar-Shalom eq. 5.2.5-3)."""
+    return -0.5 * (nis + log_det_S + dof * np.log(2.0 * np.pi))
 
 
 @njit(cache=True)

@@ -669,7 +669,7 @@ def run_filter(time, accel, gyro, gyro_measured, pressure, mag, valid_acc, valid
                rate_var, force_var, impulse_dv, impulse_var,
                s0, epoch_samples, n_epochs, jacobian_samples, nom0, P0, body, field, par,
                lever_a, lever_p, earth_field, fix_epoch, fix_position, fix_variance,
-               nom_prior, nom_post, P_prior, P_post, Phi, corrections, nis, accepted, model_ok, omega_out):
+               nom_prior, nom_post, P_prior, P_post, Phi, corrections, nis, log_det_S, accepted, model_ok, omega_out):
     """Forward pass over ``n_epochs`` epochs from sample ``s0``; fills the output arrays.
 
     ``time`` is in the field's clock. ``rate_var[i]`` ((rad/s)^2) is the variance of the
@@ -751,6 +751,7 @@ def run_filter(time, accel, gyro, gyro_measured, pressure, mag, valid_acc, valid
     for g in range(N_GROUPS):
         accepted[0, g] = -1
         nis[0, g] = np.nan
+        log_det_S[0, g] = np.nan
     corrected_rate(gyro[s0], gyro_measured[s0], nom, omega_a)
     omega_out[0] = omega_a
     model_ok[0] = 1.0
@@ -907,6 +908,7 @@ def run_filter(time, accel, gyro, gyro_measured, pressure, mag, valid_acc, valid
         for g in range(N_GROUPS):
             accepted[k + 1, g] = -1
             nis[k + 1, g] = np.nan
+            log_det_S[k + 1, g] = np.nan
         minimum = par[PAR_MIN_VALID] * epoch_samples
         # omega_a is the rate at i_end (the last block's end), which the updates below read
         # specific force
@@ -927,9 +929,10 @@ def run_filter(time, accel, gyro, gyro_measured, pressure, mag, valid_acc, valid
             innovation = acc_meas / n_acc - (acc_pred / n_acc + tangential) - H3 @ dx
             for c in range(3):
                 y3[c] = innovation[c]
-            ok, value = joseph_update(dx, P, y3, H3, R3, par[PAR_GATE_3])
+            ok, value, log_det = joseph_update(dx, P, y3, H3, R3, par[PAR_GATE_3])
             accepted[k + 1, GROUP_ACCEL] = 1 if ok else 0
             nis[k + 1, GROUP_ACCEL] = value
+            log_det_S[k + 1, GROUP_ACCEL] = log_det
         for a in range(3):
             if n_axial[a] >= minimum and n_axial[a] > 0:
                 # the spin axis alone (the same measurement model, one row)
@@ -942,9 +945,10 @@ def run_filter(time, accel, gyro, gyro_measured, pressure, mag, valid_acc, valid
                 averaged = n_axial[a] * span / epoch_samples
                 R1[0, 0] = _accel_mean_variance(par, averaged, n_axial[a], axial_norm2[a] / n_axial[a])
                 y1[0] = axial_meas[a] / n_axial[a] - (axial_pred[a] / n_axial[a] + tangential[a]) - (H1 @ dx)[0]
-                ok, value = joseph_update(dx, P, y1, H1, R1, par[PAR_GATE_1])
+                ok, value, log_det = joseph_update(dx, P, y1, H1, R1, par[PAR_GATE_1])
                 accepted[k + 1, GROUP_ACCEL_AXIS] = 1 if ok else 0
                 nis[k + 1, GROUP_ACCEL_AXIS] = value
+                log_det_S[k + 1, GROUP_ACCEL_AXIS] = log_det
         # pressure
         if n_p >= minimum and n_p > 0:
             span = time[i_end] - time[i_start]
@@ -954,9 +958,10 @@ def run_filter(time, accel, gyro, gyro_measured, pressure, mag, valid_acc, valid
                 R1[0, 0] = par[PAR_P_N2] / (2.0 * averaged) + par[PAR_P_LSB_VAR] / n_p + par[PAR_P_MODEL_VAR]
                 y1[0] = p_meas / n_p - p_pred / n_p
                 y1[0] -= (H1 @ dx)[0]
-                ok, value = joseph_update(dx, P, y1, H1, R1, par[PAR_GATE_1])
+                ok, value, log_det = joseph_update(dx, P, y1, H1, R1, par[PAR_GATE_1])
                 accepted[k + 1, GROUP_PRESSURE] = 1 if ok else 0
                 nis[k + 1, GROUP_PRESSURE] = value
+                log_det_S[k + 1, GROUP_PRESSURE] = log_det
         # where the probe is in the field, remember its pressure over the hydrostatic so that
         # outside it the pressure continues hydrostatically from where it left
         if use_field_pressure:
@@ -977,9 +982,10 @@ def run_filter(time, accel, gyro, gyro_measured, pressure, mag, valid_acc, valid
             innovation = mag_meas / n_m - mag_pred / n_m - H3 @ dx
             for c in range(3):
                 y3[c] = innovation[c]
-            ok, value = joseph_update(dx, P, y3, H3, R3, par[PAR_GATE_3])
+            ok, value, log_det = joseph_update(dx, P, y3, H3, R3, par[PAR_GATE_3])
             accepted[k + 1, GROUP_MAG] = 1 if ok else 0
             nis[k + 1, GROUP_MAG] = value
+            log_det_S[k + 1, GROUP_MAG] = log_det
         for a in range(3):
             if use_mag and n_mag_axial[a] >= minimum and n_mag_axial[a] > 0 and (k + 1) % mag_every == 0:
                 span = time[i_end] - time[i_start]
@@ -989,9 +995,10 @@ def run_filter(time, accel, gyro, gyro_measured, pressure, mag, valid_acc, valid
                 averaged = n_mag_axial[a] * span / epoch_samples
                 R1[0, 0] = _mag_mean_variance(par, averaged, n_mag_axial[a])
                 y1[0] = mag_axial_meas[a] / n_mag_axial[a] - mag_axial_pred[a] / n_mag_axial[a] - (H1 @ dx)[0]
-                ok, value = joseph_update(dx, P, y1, H1, R1, par[PAR_GATE_1])
+                ok, value, log_det = joseph_update(dx, P, y1, H1, R1, par[PAR_GATE_1])
                 accepted[k + 1, GROUP_MAG_AXIS] = 1 if ok else 0
                 nis[k + 1, GROUP_MAG_AXIS] = value
+                log_det_S[k + 1, GROUP_MAG_AXIS] = log_det
         a = spin_axis_mag[i_end]
         if use_mag and a >= 0:
             spinning_magnetometer_model(nom, earth_field, a, mag_spin_gain[i_end], H2, pair_pred)
@@ -1002,9 +1009,10 @@ def run_filter(time, accel, gyro, gyro_measured, pressure, mag, valid_acc, valid
                 R2[r, 1] = 0.0
                 R2[r, r] = variance
                 y2[r] = mag[i_end, (a + 1 + r) % 3] - pair_pred[r] - dHx[r]
-            ok, value = joseph_update(dx, P, y2, H2, R2, par[PAR_GATE_2])
+            ok, value, log_det = joseph_update(dx, P, y2, H2, R2, par[PAR_GATE_2])
             accepted[k + 1, GROUP_MAG_SPIN] = 1 if ok else 0
             nis[k + 1, GROUP_MAG_SPIN] = value
+            log_det_S[k + 1, GROUP_MAG_SPIN] = log_det
         # position fixes at this epoch
         while fix_next < fix_epoch.shape[0] and fix_epoch[fix_next] == k + 1:
             for r in range(3):
@@ -1015,9 +1023,10 @@ def run_filter(time, accel, gyro, gyro_measured, pressure, mag, valid_acc, valid
                     R3[r, c] = 0.0
                 R3[r, r] = fix_variance[fix_next]
                 y3[r] = fix_position[fix_next, r] - nom[N_P + r] - dx[X_P + r]
-            ok, value = joseph_update(dx, P, y3, H3, R3, par[PAR_GATE_3])
+            ok, value, log_det = joseph_update(dx, P, y3, H3, R3, par[PAR_GATE_3])
             accepted[k + 1, GROUP_FIX] = 1 if ok else 0
             nis[k + 1, GROUP_FIX] = value
+            log_det_S[k + 1, GROUP_FIX] = log_det
             fix_next += 1
         # the probe cannot be inside a solid: where the corrected position is, the constraint
         # sdf(p) >= 0 is active and applied as the measurement sdf = 0 (Simon 2010, the
@@ -1033,9 +1042,10 @@ def run_filter(time, accel, gyro, gyro_measured, pressure, mag, valid_acc, valid
                     H1[0, X_P + c] = solid[SOLID_NORMAL + c]
                 R1[0, 0] = par[PAR_SOLID_VAR]
                 y1[0] = -solid[SOLID_DISTANCE]
-                ok, value = joseph_update(dx, P, y1, H1, R1, 0.0)
+                ok, value, log_det = joseph_update(dx, P, y1, H1, R1, 0.0)
                 accepted[k + 1, GROUP_SOLID] = 1 if ok else 0
                 nis[k + 1, GROUP_SOLID] = value
+                log_det_S[k + 1, GROUP_SOLID] = log_det
         inject(nom, dx)
         corrections[k + 1] = dx
         nom_post[k + 1] = nom

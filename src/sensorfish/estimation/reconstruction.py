@@ -33,7 +33,7 @@ from ..sensors.recording import (FLAG_ACCEL_SATURATED, FLAG_DUPLICATE_TIME, FLAG
 from . import navigation as nav
 from .attitude import rotate_body, rotation_vector_from_matrix, triad
 from .baselines import model_only, strapdown
-from .kalman import error_state_rts
+from .kalman import error_state_rts, innovation_log_likelihood
 from .saturation import clipped_axes, fill_clipped_rates, group_delay_s, lowpass_response, passes_whole, runs
 from .metrics import inertial_velocity
 
@@ -66,6 +66,12 @@ class FilterSettings:
     # CFD velocity error: dV (inertial) added to the field's flow, Gauss-Markov
     flow_error_sd: float = 0.2  # m/s, steady-state 1-sigma per axis
     flow_error_time_s: float = 0.06  # s, correlation time along the path (scale / speed past the probe)
+    # more than one scale: how large the two are is chosen by the data, both sigmas multiplied
+    # by each scale and the likeliest innovations over the first model_error_selection_s after
+    # release winning (reconstruct); one scale by default, because the choice makes the filter
+    # over-confident where the CFD is wrong (docs/reconstruction.md, "Choosing the model error")
+    model_error_scales: tuple = (1.0,)
+    model_error_selection_s: float = 30.0
     impact_accel_sd: float = 60.0  # m/s^2, 1-sigma of d reached within ~tau during an impact
     impact_gyro_inflation: float = 100.0  # multiplies the gyro angle-random-walk density in impacts
     impact_padding_s: float = 0.02
@@ -145,7 +151,12 @@ class FilterSettings:
         if self.epoch_samples % self.jacobian_samples:
             raise InputError(f"filter setting epoch_samples ({self.epoch_samples}) must be a multiple of "
                              f"jacobian_samples ({self.jacobian_samples})")
-        for name in ("model_error_accel_sd", "model_error_time_s", "flow_error_sd", "flow_error_time_s", "impact_accel_sd",
+        scales = self.model_error_scales
+        if (not isinstance(scales, tuple) or not scales
+                or not all(isinstance(v, (int, float)) and math.isfinite(v) and v > 0 for v in scales)):
+            raise InputError(f"filter setting model_error_scales must be a non-empty tuple of positive numbers, "
+                             f"got {scales!r}")
+        for name in ("model_error_selection_s", "model_error_accel_sd", "model_error_time_s", "flow_error_sd", "flow_error_time_s", "impact_accel_sd",
                      "realignment_sd", "initial_velocity_sd",
                      "initial_attitude_sd", "accel_bias_sd", "gyro_bias_sd", "pressure_bias_sd",
                      "magnetometer_bias_sd", "pressure_model_sd", "divergence_window_s", "divergence_speed_m_s"):
@@ -201,6 +212,8 @@ class Diagnostics:
     realignments: list = dc_field(default_factory=list)
     still_gyro_bias: dict | None = None  # the gyro bias from a still period before release, if one was found
     strike_impulses: list = dc_field(default_factory=list)  # one record per impact (_StrikeImpulses)
+    log_likelihood: float = float("nan")  # of the forward pass's innovations (_log_likelihood)
+    model_error_selection: dict | None = None  # the model-error scales tried (reconstruct)
 
     @property
     def diverged(self) -> bool:
@@ -213,7 +226,8 @@ class Diagnostics:
             "model_available_fraction": self.model_available_fraction, "diverged": self.diverged,
             "divergence": self.divergence, "impact_intervals": self.impact_intervals, "timings_s": self.timings_s,
             "realignments": self.realignments, "still_gyro_bias": self.still_gyro_bias,
-            "strike_impulses": self.strike_impulses,
+            "strike_impulses": self.strike_impulses, "log_likelihood": self.log_likelihood,
+            "model_error_selection": self.model_error_selection,
         }
 
 
@@ -408,8 +422,60 @@ def reconstruct(recording, field, release, *, body=None, fluid=None, settings: F
     ``field_time_offset`` is the field's clock at recording time 0 (the runner phase of a
     rotating field). ``initial_quaternion`` replaces the attitude the filter would derive
     from the first epoch's specific force and magnetic field (e.g. from a still period).
+
+    With more than one of ``settings.model_error_scales`` the data choose how wrong the model
+    is: the filter runs with the model-error and flow-error sigmas multiplied by each scale over
+    the first ``model_error_selection_s`` after release, and the scale whose innovations are the
+    likeliest (:func:`_log_likelihood`; a diverged run loses) is used for the whole recording.
+    ``Reconstruction.settings`` are then the settings of that run and
+    ``diagnostics.model_error_selection`` has every candidate's log-likelihood.
     """
     settings = settings or FilterSettings()
+    options = dict(body=body, fluid=fluid, release_time=release_time, recovery=recovery,
+                   release_sigma_m=release_sigma_m, waypoints=waypoints, impacts=impacts,
+                   field_time_offset=field_time_offset, initial_quaternion=initial_quaternion)
+
+    def scaled(scale):
+        return dataclasses.replace(settings, model_error_scales=(1.0,),
+                                   model_error_accel_sd=scale * settings.model_error_accel_sd,
+                                   flow_error_sd=scale * settings.flow_error_sd)
+
+    scales = settings.model_error_scales
+    if len(scales) == 1:
+        rec, _ = _reconstruct_at(recording, field, release, settings=scaled(scales[0]), baselines=baselines,
+                                 **options)
+        return rec
+    # the baselines do not depend on the scale: computed with the first candidate, kept for the winner
+    best, with_baselines, selection = None, None, []
+    for scale in scales:
+        candidate, whole = _reconstruct_at(recording, field, release, settings=scaled(scale),
+                                           baselines=baselines and with_baselines is None,
+                                           selection_s=settings.model_error_selection_s, **options)
+        with_baselines = with_baselines or candidate
+        diverged, score = candidate.diagnostics.diverged, candidate.diagnostics.log_likelihood
+        selection.append({"scale": float(scale), "log_likelihood": score, "diverged": diverged})
+        # a diverged run loses to any that did not
+        if best is None or (diverged, -score) < (best.diagnostics.diverged, -best.diagnostics.log_likelihood):
+            best, chosen = candidate, scale
+    if not whole:
+        best, _ = _reconstruct_at(recording, field, release, settings=scaled(chosen), baselines=baselines, **options)
+    elif baselines:
+        if best.filtered.time_s.shape != with_baselines.filtered.time_s.shape:
+            best, _ = _reconstruct_at(recording, field, release, settings=scaled(chosen), **options)
+        else:
+            best = dataclasses.replace(best, strapdown=with_baselines.strapdown, model_only=with_baselines.model_only,
+                                       model_only_status=with_baselines.model_only_status)
+    diagnostics = dataclasses.replace(best.diagnostics, model_error_selection={
+        "chosen_scale": float(chosen), "selection_s": settings.model_error_selection_s, "candidates": selection})
+    return dataclasses.replace(best, diagnostics=diagnostics)
+
+
+def _reconstruct_at(recording, field, release, *, body=None, fluid=None, settings: FilterSettings,
+                    release_time: float | None = None, recovery: PositionFix | None = None,
+                    release_sigma_m: float = 0.05, waypoints=(), impacts=(), field_time_offset: float = 0.0,
+                    initial_quaternion=None, baselines: bool = True, selection_s: float | None = None):
+    """:func:`reconstruct` with one set of settings; with ``selection_s``, over at most that long
+    after the release. Returns (the reconstruction, whether it covers the whole recording)."""
     body = body or sensor_fish()
     fluid = fluid or Fluid()
     started = _time.perf_counter()
@@ -429,6 +495,11 @@ def reconstruct(recording, field, release, *, body=None, fluid=None, settings: F
     if n_epochs < 2:
         raise InputError(f"recording too short after the release time {release_time} s: needs at least "
                          f"{2 * M + 1} samples, has {n_samples - s0}")
+    whole = True
+    if selection_s is not None:
+        limit = max(2, int(np.searchsorted(time_s[s0::M], release_time + selection_s, side="right")) - 1)
+        if limit < n_epochs:
+            n_epochs, whole = limit, False
     inst = _instrument(recording, settings)
     flags = np.asarray(recording.flags).astype(np.int64)
     valid_acc = ((flags & (FLAG_ACCEL_SATURATED | _BAD_TIME)) == 0) & np.all(np.isfinite(recording.accel), axis=1)
@@ -542,6 +613,8 @@ def reconstruct(recording, field, release, *, body=None, fluid=None, settings: F
     par = _parameters(settings, inst, field, use_mag, mag_delay)
     fixes = sorted(([recovery] if recovery is not None else []) + list(waypoints), key=lambda f: f.time_s)
     epoch_time = time_s[s0 + M * np.arange(n_epochs + 1)]
+    if not whole:
+        fixes = [f for f in fixes if f.time_s <= epoch_time[-1]]
     fix_epoch = np.array([int(np.argmin(np.abs(epoch_time - f.time_s))) for f in fixes], dtype=np.int64)
     fix_position = np.array([f.position for f in fixes], dtype=float).reshape(-1, 3)
     fix_variance = np.array([f.sigma_m**2 for f in fixes], dtype=float)
@@ -563,7 +636,7 @@ def reconstruct(recording, field, release, *, body=None, fluid=None, settings: F
             s0 + k_start * M, M, n, settings.jacobian_samples, nom_start, P_start, model, field, par,
             inst.lever_a, inst.lever_p, earth, fix_epoch - k_start, fix_position, fix_variance,
             arrays["nom_prior"], arrays["nom_post"], arrays["P_prior"], arrays["P_post"], arrays["Phi"],
-            arrays["corrections"], arrays["nis"], arrays["accepted"], arrays["model_ok"], arrays["omega_out"])
+            arrays["corrections"], arrays["nis"], arrays["log_det_S"], arrays["accepted"], arrays["model_ok"], arrays["omega_out"])
 
     def run(k_start, n, nom_start, P_start, arrays):
         """The filter over epochs k_start .. k_start + n into ``arrays`` (indexed from k_start),
@@ -669,9 +742,10 @@ def reconstruct(recording, field, release, *, body=None, fluid=None, settings: F
         "prepare": prepared - started, "filter": filtered_at - prepared, "smoother": smoothed_at - filtered_at,
         "baselines": done - smoothed_at,
     }, still)
-    diagnostics = dataclasses.replace(diagnostics, strike_impulses=strikes.predicted)
+    diagnostics = dataclasses.replace(diagnostics, strike_impulses=strikes.predicted,
+                                      log_likelihood=_log_likelihood(out, completed, par))
     return Reconstruction(smoothed=smoothed, filtered=filtered, strapdown=sd_track, model_only=mo_track,
-                          model_only_status=mo_status, diagnostics=diagnostics, settings=settings)
+                          model_only_status=mo_status, diagnostics=diagnostics, settings=settings), whole
 
 
 class _StrikeImpulses:
@@ -1233,11 +1307,32 @@ def _run_resumed(run, out, k, n, nom, P):
     views = {key: value[k:] for key, value in out.items()}
     if k == 0:
         return run(k, n, nom, P, views)
-    kept = {key: out[key][k].copy() for key in ("nom_prior", "P_prior", "nis", "accepted", "model_ok")}
+    kept = {key: out[key][k].copy() for key in ("nom_prior", "P_prior", "nis", "log_det_S", "accepted", "model_ok")}
     done = run(k, n, np.ascontiguousarray(nom), np.ascontiguousarray(P), views)
     for key, value in kept.items():
         out[key][k] = value
     return done
+
+
+def _log_likelihood(out, completed, par) -> float:
+    """Sum of the log-likelihoods of the forward pass's innovations (:func:`kalman.innovation_log_likelihood`).
+
+    A gated-out innovation counts at the gate, so one outlier costs every model the same and
+    cannot decide between them. The solid constraint is left out: it is applied only where the
+    state puts the probe inside a solid, so it is not the same data for every model.
+    """
+    nis = out["nis"][1:completed + 1]
+    log_det = out["log_det_S"][1:completed + 1]
+    gates = np.array([par[nav.PAR_GATE_1], par[nav.PAR_GATE_2], par[nav.PAR_GATE_3]])
+    total = 0.0
+    for g in range(nav.N_GROUPS):
+        if g == nav.GROUP_SOLID:
+            continue
+        dof = nav.GROUP_DOF[g]
+        used = np.isfinite(nis[:, g]) & np.isfinite(log_det[:, g])
+        gate = gates[dof - 1] if gates[dof - 1] > 0 else np.inf
+        total += float(np.sum(innovation_log_likelihood(np.minimum(nis[used, g], gate), log_det[used, g], dof)))
+    return total
 
 
 def _epoch_arrays(n):
@@ -1246,7 +1341,7 @@ def _epoch_arrays(n):
         nom_prior=np.zeros((n + 1, nav.NOM)), nom_post=np.zeros((n + 1, nav.NOM)),
         P_prior=np.zeros((n + 1, nav.NX, nav.NX)), P_post=np.zeros((n + 1, nav.NX, nav.NX)),
         Phi=np.zeros((n, nav.NX, nav.NX)), corrections=np.zeros((n + 1, nav.NX)),
-        nis=np.full((n + 1, nav.N_GROUPS), np.nan), accepted=np.full((n + 1, nav.N_GROUPS), -1, dtype=np.int8),
+        nis=np.full((n + 1, nav.N_GROUPS), np.nan), log_det_S=np.full((n + 1, nav.N_GROUPS), np.nan), accepted=np.full((n + 1, nav.N_GROUPS), -1, dtype=np.int8),
         model_ok=np.zeros(n + 1), omega_out=np.zeros((n + 1, 3)),
     )
 
