@@ -6,6 +6,8 @@
     python benchmarks/bench_reconstruct.py --ensemble 12 --json       # 12 passages with fresh CFD errors
     python benchmarks/bench_reconstruct.py --strikes 60 --json        # the strike passages among 90 releases
     python benchmarks/bench_reconstruct.py --strikes 60 --sensitivity 3 --json  # ... and their spread
+    python benchmarks/bench_reconstruct.py --field-data-only --model-error-scales 1 0.25 --json  # the model
+        # error chosen by the likelihood (any of the runs above)
 
 Speed: a Sensor Fish drifting for ``--minutes`` in a gridded parabolic channel (float32 grid,
 hydrostatic pressure) is simulated, recorded with the full instrument model, then
@@ -47,18 +49,18 @@ def channel(minutes):
     return replace(grid, velocity=grid.velocity.astype(np.float32))
 
 
-def speed(minutes):
+def speed(minutes, settings=None):
     grid = channel(minutes)
     model = grid.to_flow_field()
     truth = perturbed_field(grid, 0.05, 20.0, 4).to_flow_field()
     release = (0.0, 1.0, 20.0)
     warm = synthetic_deployment(truth, model, release, 1.0, seed=1)
-    reconstruct(warm.recording, model, warm.release, recovery=warm.recovery, baselines=False)
+    reconstruct(warm.recording, model, warm.release, recovery=warm.recovery, baselines=False, settings=settings)
     t0 = time.perf_counter()
     dep = synthetic_deployment(truth, model, release, 60.0 * minutes, seed=2)
     simulate_s = time.perf_counter() - t0
     t0 = time.perf_counter()
-    rec = reconstruct(dep.recording, model, dep.release, recovery=dep.recovery, baselines=False)
+    rec = reconstruct(dep.recording, model, dep.release, recovery=dep.recovery, baselines=False, settings=settings)
     wall = time.perf_counter() - t0
     s = rec.smoothed
     a = accuracy(s.time_s, s.position, s.quaternion, s.velocity_inertial(), dep.truth)
@@ -70,7 +72,7 @@ def speed(minutes):
     }
 
 
-def passages(amplitudes):
+def passages(amplitudes, settings=None):
     g = load_field(REPO / "cfd_fields" / "kaplan.h5")
     model = g.to_flow_field()
     release = (2.5 * np.cos(2.0), 2.5 * np.sin(2.0), -6.8)
@@ -79,7 +81,8 @@ def passages(amplitudes):
         truth = perturbed_field(g, amplitude, wavelength, 1).to_flow_field()
         dep = synthetic_deployment(truth, model, release, 3.0, seed=3, field_pressure=True)
         for with_recovery in (False, True):
-            rec = reconstruct(dep.recording, model, dep.release, recovery=dep.recovery if with_recovery else None)
+            rec = reconstruct(dep.recording, model, dep.release, recovery=dep.recovery if with_recovery else None,
+                              settings=settings)
             row = {"cfd_error_rms_m_s": amplitude, "cfd_error_scale_m": wavelength, "recovery_fix": with_recovery,
                    "duration_s": float(dep.truth.time_s[-1])}
             for name in ("smoothed", "filtered", "strapdown", "model_only"):
@@ -222,7 +225,7 @@ def reconstruct_as_field_data(recording, truth, field, **options):
                        **options)
 
 
-def field_deployments():
+def field_deployments(settings=None):
     from sensorfish.estimation import read_truth_csv
     from sensorfish.sensors.recording import read_recording
 
@@ -230,7 +233,8 @@ def field_deployments():
     for name, field_path in FIELD_DATA.items():
         recording = read_recording(REPO / "field_data" / name / "recording.h5")
         truth = read_truth_csv(REPO / "field_data" / name / "truth.csv")
-        rec = reconstruct_as_field_data(recording, truth, load_field(REPO / field_path).to_flow_field())
+        rec = reconstruct_as_field_data(recording, truth, load_field(REPO / field_path).to_flow_field(),
+                                        settings=settings)
         row = {"deployment": name}
         metrics = evaluate(rec, truth)  # what `sensorfish reconstruct --truth` writes to metrics.json
         for track_name in ("smoothed", "filtered", "strapdown", "model_only"):
@@ -277,20 +281,27 @@ def main():
                         help="with --strikes: each passage's spread over N re-runs with its tuning perturbed by 1 %%")
     parser.add_argument("--gyro-range-rad-s", type=float, default=None,
                         help="with --strikes: record with a gyro of this full scale (rad/s)")
+    parser.add_argument("--model-error-scales", type=float, nargs="+", default=None, metavar="S",
+                        help="FilterSettings.model_error_scales for every reconstruction (default: the default's)")
     args = parser.parse_args()
+    from sensorfish.estimation import FilterSettings
+
+    settings = (None if args.model_error_scales is None
+                else FilterSettings(model_error_scales=tuple(args.model_error_scales)))
     if args.strikes:
         profile = _changed_profile(args.filter_off, args.gyro_range_rad_s)
-        print(json.dumps({"strikes": strike_ensemble(args.strikes, profile=profile, sensitivity_runs=args.sensitivity)}, indent=None if args.json else 2))
+        print(json.dumps({"strikes": strike_ensemble(args.strikes, settings=settings, profile=profile,
+                                                     sensitivity_runs=args.sensitivity)}, indent=None if args.json else 2))
         return
     if args.ensemble:
-        print(json.dumps({"ensemble": ensemble(args.ensemble)}, indent=None if args.json else 2))
+        print(json.dumps({"ensemble": ensemble(args.ensemble, settings=settings)}, indent=None if args.json else 2))
         return
     if args.field_data_only:
-        print(json.dumps({"field_data": field_deployments()}, indent=None if args.json else 2))
+        print(json.dumps({"field_data": field_deployments(settings)}, indent=None if args.json else 2))
         return
-    result = {"speed": speed(args.minutes), "field_data": field_deployments()}
+    result = {"speed": speed(args.minutes, settings), "field_data": field_deployments(settings)}
     if not args.skip_passages:
-        result["kaplan_passages"] = passages([(0.2, 8.0), (0.5, 4.0)])
+        result["kaplan_passages"] = passages([(0.2, 8.0), (0.5, 4.0)], settings)
     print(json.dumps(result, indent=None if args.json else 2))
 
 

@@ -60,7 +60,7 @@ def test_a_cfd_error_keeps_the_default_model_error(kaplan):
     rec, _ = _field_data("kaplan_cfd_error", kaplan)
     scores = _scores(rec)
     assert rec.diagnostics.model_error_selection["chosen_scale"] == 1.0
-    assert scores[1.0] > scores[0.25]  # measured -852 against -1006
+    assert scores[1.0] > scores[0.25]  # measured -852 against -2236
 
 
 def test_the_choice_over_a_first_stretch_is_the_run_at_the_chosen_scale(kaplan):

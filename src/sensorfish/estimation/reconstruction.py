@@ -743,7 +743,7 @@ def _reconstruct_at(recording, field, release, *, body=None, fluid=None, setting
         "baselines": done - smoothed_at,
     }, still)
     diagnostics = dataclasses.replace(diagnostics, strike_impulses=strikes.predicted,
-                                      log_likelihood=_log_likelihood(out, completed, par))
+                                      log_likelihood=_log_likelihood(out, completed))
     return Reconstruction(smoothed=smoothed, filtered=filtered, strapdown=sd_track, model_only=mo_track,
                           model_only_status=mo_status, diagnostics=diagnostics, settings=settings), whole
 
@@ -1314,24 +1314,23 @@ def _run_resumed(run, out, k, n, nom, P):
     return done
 
 
-def _log_likelihood(out, completed, par) -> float:
+def _log_likelihood(out, completed) -> float:
     """Sum of the log-likelihoods of the forward pass's innovations (:func:`kalman.innovation_log_likelihood`).
 
-    A gated-out innovation counts at the gate, so one outlier costs every model the same and
-    cannot decide between them. The solid constraint is left out: it is applied only where the
-    state puts the probe inside a solid, so it is not the same data for every model.
+    Gated-out innovations count in full: capped at the gate, a run whose innovations a too small
+    covariance gates out would score well for its small ``log det S`` (measured: the quarter of
+    the model error that diverged on four of twelve passages with a CFD error scored above the
+    default). The solid constraint is left out: it is applied only where the state puts the
+    probe inside a solid, so it is not the same data for every model.
     """
     nis = out["nis"][1:completed + 1]
     log_det = out["log_det_S"][1:completed + 1]
-    gates = np.array([par[nav.PAR_GATE_1], par[nav.PAR_GATE_2], par[nav.PAR_GATE_3]])
     total = 0.0
     for g in range(nav.N_GROUPS):
         if g == nav.GROUP_SOLID:
             continue
-        dof = nav.GROUP_DOF[g]
         used = np.isfinite(nis[:, g]) & np.isfinite(log_det[:, g])
-        gate = gates[dof - 1] if gates[dof - 1] > 0 else np.inf
-        total += float(np.sum(innovation_log_likelihood(np.minimum(nis[used, g], gate), log_det[used, g], dof)))
+        total += float(np.sum(innovation_log_likelihood(nis[used, g], log_det[used, g], nav.GROUP_DOF[g])))
     return total
 
 
