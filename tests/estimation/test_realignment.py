@@ -14,7 +14,8 @@ from scipy import signal
 
 from sensorfish.estimation import FilterSettings, accuracy, consistency, read_truth_csv, reconstruct
 from sensorfish.estimation import navigation as nav
-from sensorfish.estimation.attitude import rotate_body, skew
+from sensorfish.estimation.attitude import rotate_body
+from sensorfish.physics.rigid_body import skew
 from sensorfish.estimation.saturation import spin_frequency
 from sensorfish.estimation.reconstruction import (_Spin, _bridge_lost_attitude, _gyro_carried, _turn_sd_deg,
                                                   _turned, _window_alignment)

@@ -10,7 +10,8 @@ from sensorfish.physics.hydrostatics import hydrostatic_into
 from sensorfish.physics.rigid_body import rigid_body_coriolis_forces, rigid_body_mass_matrix
 from sensorfish.physics.rotation import random_quaternions, rotation_matrix
 from sensorfish.vehicles.io import load_model
-from sensorfish.vehicles.matrices import added_mass_coriolis_matrix, restoring_forces, rigid_body_coriolis_matrix, skew
+from sensorfish.physics.rigid_body import skew
+from sensorfish.vehicles.matrices import added_mass_coriolis_matrix, restoring_forces, rigid_body_coriolis_matrix
 from sensorfish.vehicles.output_error import fit_output_error
 from sensorfish.vehicles.simulate import VehicleSystem, initial_state, simulate
 

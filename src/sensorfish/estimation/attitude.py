@@ -102,8 +102,3 @@ def triad(body_a, body_b, inertial_a, inertial_b) -> np.ndarray:
 
     Q = frame(body_a, body_b) @ frame(inertial_a, inertial_b).T  # inertial -> body
     return quaternion_from_matrix(Q)
-
-
-def skew(v) -> np.ndarray:
-    """``[v x]``, the matrix with ``[v x] w = v x w``."""
-    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
