@@ -3,8 +3,8 @@
 import numpy as np
 from filterpy.kalman import ExtendedKalmanFilter, KalmanFilter, rts_smoother
 
-from sensorfish.estimation.kalman import (error_state_rts, innovation_log_likelihood, joseph_update, linear_error_state_filter,
-                                          predict_covariance, rts_smooth)
+from sensorfish.estimation.kalman import (error_state_rts, innovation_log_likelihood, joseph_update,
+                                          linear_error_state_filter, predict_covariance, rts_smooth)
 
 
 def constant_velocity_problem(seed=0, steps=60):

@@ -100,7 +100,8 @@ def run_open_loop(field, nom0, gyro_rate, n_samples, jacobian_samples):
     E = 1
     out = [np.zeros((E + 1, nav.NOM)), np.zeros((E + 1, nav.NOM)), np.zeros((E + 1, nav.NX, nav.NX)),
            np.zeros((E + 1, nav.NX, nav.NX)), np.zeros((E, nav.NX, nav.NX)), np.zeros((E + 1, nav.NX)),
-           np.zeros((E + 1, nav.N_GROUPS)), np.zeros((E + 1, nav.N_GROUPS)), np.zeros((E + 1, nav.N_GROUPS), dtype=np.int8), np.zeros(E + 1), np.zeros((E + 1, 3))]
+           np.zeros((E + 1, nav.N_GROUPS)), np.zeros((E + 1, nav.N_GROUPS)),
+           np.zeros((E + 1, nav.N_GROUPS), dtype=np.int8), np.zeros(E + 1), np.zeros((E + 1, 3))]
     done = nav.run_filter(time, zeros3, gyro, np.ones((n_samples + 1, 3), dtype=np.bool_), np.zeros(n_samples + 1), zeros3, none, none, none,
                           np.full(n_samples + 1, -1, dtype=np.int64), np.full(n_samples + 1, -1, dtype=np.int64),
                           np.tile([1.0, 0.0], (n_samples + 1, 1)), none,

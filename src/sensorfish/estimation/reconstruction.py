@@ -156,8 +156,8 @@ class FilterSettings:
                 or not all(isinstance(v, (int, float)) and math.isfinite(v) and v > 0 for v in scales)):
             raise InputError(f"filter setting model_error_scales must be a non-empty tuple of positive numbers, "
                              f"got {scales!r}")
-        for name in ("model_error_selection_s", "model_error_accel_sd", "model_error_time_s", "flow_error_sd", "flow_error_time_s", "impact_accel_sd",
-                     "realignment_sd", "initial_velocity_sd",
+        for name in ("model_error_selection_s", "model_error_accel_sd", "model_error_time_s", "flow_error_sd",
+                     "flow_error_time_s", "impact_accel_sd", "realignment_sd", "initial_velocity_sd",
                      "initial_attitude_sd", "accel_bias_sd", "gyro_bias_sd", "pressure_bias_sd",
                      "magnetometer_bias_sd", "pressure_model_sd", "divergence_window_s", "divergence_speed_m_s"):
             value = getattr(self, name)
@@ -636,7 +636,8 @@ def _reconstruct_at(recording, field, release, *, body=None, fluid=None, setting
             s0 + k_start * M, M, n, settings.jacobian_samples, nom_start, P_start, model, field, par,
             inst.lever_a, inst.lever_p, earth, fix_epoch - k_start, fix_position, fix_variance,
             arrays["nom_prior"], arrays["nom_post"], arrays["P_prior"], arrays["P_post"], arrays["Phi"],
-            arrays["corrections"], arrays["nis"], arrays["log_det_S"], arrays["accepted"], arrays["model_ok"], arrays["omega_out"])
+            arrays["corrections"], arrays["nis"], arrays["log_det_S"], arrays["accepted"], arrays["model_ok"],
+            arrays["omega_out"])
 
     def run(k_start, n, nom_start, P_start, arrays):
         """The filter over epochs k_start .. k_start + n into ``arrays`` (indexed from k_start),
@@ -1340,7 +1341,8 @@ def _epoch_arrays(n):
         nom_prior=np.zeros((n + 1, nav.NOM)), nom_post=np.zeros((n + 1, nav.NOM)),
         P_prior=np.zeros((n + 1, nav.NX, nav.NX)), P_post=np.zeros((n + 1, nav.NX, nav.NX)),
         Phi=np.zeros((n, nav.NX, nav.NX)), corrections=np.zeros((n + 1, nav.NX)),
-        nis=np.full((n + 1, nav.N_GROUPS), np.nan), log_det_S=np.full((n + 1, nav.N_GROUPS), np.nan), accepted=np.full((n + 1, nav.N_GROUPS), -1, dtype=np.int8),
+        nis=np.full((n + 1, nav.N_GROUPS), np.nan), log_det_S=np.full((n + 1, nav.N_GROUPS), np.nan),
+        accepted=np.full((n + 1, nav.N_GROUPS), -1, dtype=np.int8),
         model_ok=np.zeros(n + 1), omega_out=np.zeros((n + 1, 3)),
     )
 
