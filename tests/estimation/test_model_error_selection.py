@@ -1,10 +1,11 @@
 """The model error chosen by the innovations' likelihood (``FilterSettings.model_error_scales``).
 
 On the field_data passage tracked through the model field itself the likelihood prefers a
-quarter of the default model error, and the smoother is then inside the 90-98 % band it is
-under-confident against at the default; where the truth has a CFD error the default is kept.
-The choice is the run at the chosen scale, whether the candidates covered the whole recording
-or only its first ``model_error_selection_s``.
+quarter of the full model error, and the smoother is then inside the 90-98 % band it is
+under-confident against at the full level; where the truth has a CFD error the full level is
+kept, by the likelihood or, where the quarter's innovations are the likelier, by the quarter's
+own smoothed disturbance exceeding its sigma. The choice is the run at the chosen scale,
+whether the candidates covered the whole recording or only its first ``model_error_selection_s``.
 """
 
 from dataclasses import replace
@@ -15,7 +16,7 @@ import pytest
 
 from sensorfish.errors import InputError
 from sensorfish.estimation import FilterSettings, consistency, read_truth_csv, reconstruct
-from sensorfish.estimation.synthetic import synthetic_deployment
+from sensorfish.estimation.synthetic import perturbed_field, synthetic_deployment
 from sensorfish.fields.native import load_field
 from sensorfish.sensors.recording import read_recording
 
@@ -61,6 +62,25 @@ def test_a_cfd_error_keeps_the_default_model_error(kaplan):
     scores = _scores(rec)
     assert rec.diagnostics.model_error_selection["chosen_scale"] == 1.0
     assert scores[1.0] > scores[0.25]  # measured -852 against -2236
+
+
+def test_a_likelier_but_under_noised_quarter_is_not_chosen(kaplan):
+    """The first of ``bench_reconstruct.py --ensemble 12``'s passages (CFD error 0.2 m/s at 8 m):
+    the quarter's innovations are the likelier, but its smoothed disturbance is above its own
+    sigma; chosen, it was over-confident (56 % of the position errors inside 2 sigma, NEES 42)."""
+    grid = load_field(REPO / "cfd_fields" / "kaplan.h5")
+    truth = perturbed_field(grid, 0.2, 8.0, 100).to_flow_field()
+    release = (2.5 * np.cos(2.0), 2.5 * np.sin(2.0), -6.8)
+    dep = synthetic_deployment(truth, kaplan, release, 3.0, seed=200, field_pressure=True)
+    rec = reconstruct(dep.recording, kaplan, dep.release, settings=FilterSettings(model_error_scales=SCALES))
+    candidates = {c["scale"]: c for c in rec.diagnostics.model_error_selection["candidates"]}
+    assert candidates[0.25]["log_likelihood"] > candidates[1.0]["log_likelihood"]  # measured -218 against -635
+    assert candidates[0.25]["disturbance_level_m_s2"] > 1.0 and not candidates[0.25]["consistent"]  # 1.49
+    assert candidates[1.0]["consistent"]
+    assert rec.diagnostics.model_error_selection["chosen_scale"] == 1.0
+    s = rec.smoothed
+    inside = consistency(s.time_s, s.position, s.quaternion, s.velocity_body, s.covariance9, dep.truth)
+    assert inside["within_2sigma_all"] >= 0.90
 
 
 def test_the_choice_over_a_first_stretch_is_the_run_at_the_chosen_scale(kaplan):

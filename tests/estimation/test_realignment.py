@@ -334,16 +334,13 @@ def test_the_strike_passage_keeps_its_position(name, bound):
     assert _position_rmse(rec, truth) < bound
 
 
-@pytest.mark.parametrize("name", (pytest.param("kaplan_strike", marks=pytest.mark.xfail(
-    strict=True, reason="issue 6: the long axis is 4.5 deg rms off through this passage's spin (0.9 in round 12, "
-    "4.8 in round 13, 4.3 in round 14, 4.3 in round 16): its turn about the Earth's field, which the magnetometer cannot see, now carries an honest "
-    "sigma (7 deg, was 3) once the covariance turns with the nominal, and the axial accelerometer moves it; over "
-    "the 37 strike passages of the bench the attitude improved (benchmarks/RESULTS.md, round 13)")),
+@pytest.mark.parametrize("name", ("kaplan_strike",
                                   pytest.param("kaplan_strikes_saturated", marks=pytest.mark.xfail(
     strict=True, reason="issue 6: 15.0 deg rms since the flow error adds (grad V) dV to the flow acceleration (round 16; 3.2 in "
     "round 15, 8.6 in round 14, 15.9 in round 11): a single strike passage, which moves by several times with any "
     "model change; over the 37 and 54 strike passages of the bench that change moved the attitude by 1.07 "
-    "(benchmarks/RESULTS.md, round 16)"))))
+    "(benchmarks/RESULTS.md, round 16); round 17 keeps the full model error here (the quarter's innovations are "
+    "less likely) and the passage's figures"))))
 def test_the_long_axis_is_held_through_the_spin(name):
     """While the gyro's long axis is clipped (1.7 s at up to 30 000 deg/s after the strike) the
     spin axis's accelerometer and magnetometer readings, which the spin does not turn, are
@@ -351,7 +348,8 @@ def test_the_long_axis_is_held_through_the_spin(name):
     it starts): measured 2.7 and 1.8 degrees (2.3 and 9.4 since the strike impulses, 1.8 and 18.2 since the
     re-alignment is measured during the spin, 0.9 and 15.9 since the roll is read about the magnetometer's
     hard iron; 4.5 and 3.2 since the magnetometer's scale factors are estimated, round 15; 4.3 and 15.0 since the
-    flow error adds (grad V) dV to the flow acceleration, round 16); 4.6 and 4.7 without them (and without the tumble
+    flow error adds (grad V) dV to the flow acceleration, round 16; 0.8 and 15.0 since the model error is chosen by
+    the likelihood, round 17: a quarter on kaplan_strike); 4.6 and 4.7 without them (and without the tumble
     read through the gyro's filter, saturation.py)."""
     rec, truth, _ = _strike_passage(name)
     # one update an epoch through most of the spin's ~100 epochs, counted in its own one-degree group

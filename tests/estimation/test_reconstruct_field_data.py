@@ -68,13 +68,12 @@ def test_cfd_error_passage_is_consistent(cfd_error_passage):
     assert 0.90 <= _metrics(rec.smoothed, truth)["within_2sigma_all"] <= 0.98
 
 
-@pytest.mark.xfail(strict=True, reason="issue 6: 99.3 % inside 2 sigma on the file without a CFD error (99 % for any "
-                   "flow_error_sd from 0.005 to 0.07 m/s); the velocity sigma is 3-5x its error (benchmarks/RESULTS.md, "
-                   "Round 7). With model_error_scales (1, 0.25) the likelihood chooses a quarter of the model error "
-                   "and it is in the band (test_model_error_selection.py); not the default: RESULTS.md, Round 17")
 def test_clean_passage_is_not_under_confident(clean_passage):
+    """99.3 % inside 2 sigma at the full model error for any flow_error_sd from 0.005 to 0.07 m/s
+    (RESULTS.md, round 7); the likelihood chooses a quarter of it here (round 17)."""
     rec, truth = clean_passage
-    assert _metrics(rec.smoothed, truth)["within_2sigma_all"] <= 0.98
+    assert rec.diagnostics.model_error_selection["chosen_scale"] == 0.25
+    assert 0.90 <= _metrics(rec.smoothed, truth)["within_2sigma_all"] <= 0.98
 
 
 @pytest.mark.xfail(strict=True, reason="issue 6: measured 0.113 m (0.099 m on the baseline's own span) against a "

@@ -66,11 +66,11 @@ class FilterSettings:
     # CFD velocity error: dV (inertial) added to the field's flow, Gauss-Markov
     flow_error_sd: float = 0.2  # m/s, steady-state 1-sigma per axis
     flow_error_time_s: float = 0.06  # s, correlation time along the path (scale / speed past the probe)
-    # more than one scale: how large the two are is chosen by the data, both sigmas multiplied
-    # by each scale and the likeliest innovations over the first model_error_selection_s after
-    # release winning (reconstruct); one scale by default, because the choice makes the filter
-    # over-confident where the CFD is wrong (docs/reconstruction.md, "Choosing the model error")
-    model_error_scales: tuple = (1.0,)
+    # how large the two are is chosen by the data: both sigmas multiplied by each scale, the
+    # likeliest innovations over the first model_error_selection_s after release winning among
+    # the runs whose smoothed d stays within its sigma (reconstruct; docs/reconstruction.md,
+    # "Choosing the model error"); one scale: no choice
+    model_error_scales: tuple = (1.0, 0.25)
     model_error_selection_s: float = 30.0
     impact_accel_sd: float = 60.0  # m/s^2, 1-sigma of d reached within ~tau during an impact
     impact_gyro_inflation: float = 100.0  # multiplies the gyro angle-random-walk density in impacts
@@ -424,9 +424,11 @@ def reconstruct(recording, field, release, *, body=None, fluid=None, settings: F
     from the first epoch's specific force and magnetic field (e.g. from a still period).
 
     With more than one of ``settings.model_error_scales`` the data choose how wrong the model
-    is: the filter runs with the model-error and flow-error sigmas multiplied by each scale over
-    the first ``model_error_selection_s`` after release, and the scale whose innovations are the
-    likeliest (:func:`_log_likelihood`; a diverged run loses) is used for the whole recording.
+    is: the filter and smoother run with the model-error and flow-error sigmas multiplied by each
+    scale over the first ``model_error_selection_s`` after release, and the scale whose
+    innovations are the likeliest (:func:`_log_likelihood`) among the runs that did not diverge
+    and whose smoothed disturbance stays within its own sigma (:func:`_disturbance_level`) is
+    used for the whole recording (none such: the largest scale).
     ``Reconstruction.settings`` are then the settings of that run and
     ``diagnostics.model_error_selection`` has every candidate's log-likelihood.
     """
@@ -452,11 +454,16 @@ def reconstruct(recording, field, release, *, body=None, fluid=None, settings: F
                                            baselines=baselines and with_baselines is None,
                                            selection_s=settings.model_error_selection_s, **options)
         with_baselines = with_baselines or candidate
-        diverged, score = candidate.diagnostics.diverged, candidate.diagnostics.log_likelihood
-        selection.append({"scale": float(scale), "log_likelihood": score, "diverged": diverged})
-        # a diverged run loses to any that did not
-        if best is None or (diverged, -score) < (best.diagnostics.diverged, -best.diagnostics.log_likelihood):
-            best, chosen = candidate, scale
+        level = _disturbance_level(candidate)
+        record = {"scale": float(scale), "log_likelihood": candidate.diagnostics.log_likelihood,
+                  "diverged": candidate.diagnostics.diverged, "disturbance_level_m_s2": level,
+                  "consistent": bool(level <= candidate.settings.model_error_accel_sd)}
+        selection.append(record)
+        # the likeliest of the consistent runs that did not diverge; failing any, the largest scale
+        usable = record["consistent"] and not record["diverged"]
+        rank = (0, -record["log_likelihood"]) if usable else (1, -scale)
+        if best is None or rank < best_rank:
+            best, best_rank, chosen = candidate, rank, scale
     if not whole:
         best, _ = _reconstruct_at(recording, field, release, settings=scaled(chosen), baselines=baselines, **options)
     elif baselines:
@@ -1313,6 +1320,27 @@ def _run_resumed(run, out, k, n, nom, P):
     for key, value in kept.items():
         out[key][k] = value
     return done
+
+
+def _disturbance_level(rec: Reconstruction) -> float:
+    """RMS per axis of the smoothed disturbance ``d`` with its variance, outside the impacts (m/s^2).
+
+    ``E[d^2]`` under the smoother is the expectation-maximisation estimate of ``d``'s variance
+    (Shumway & Stoffer 1982); the accelerometer observes ``d`` closely, so it is the level the
+    data ask for whatever the prior. A run whose level exceeds its own ``model_error_accel_sd``
+    is under-noised by its own estimate and is not chosen (:func:`reconstruct`): the likelihood
+    of the innovations alone prefers such runs where a CFD error drives ``d`` (RESULTS.md, round
+    17). Impacts, where ``d``'s noise is inflated by design, are left out with the span after each
+    over which their hypotheses are compared (``strike_test_s``).
+    """
+    s, settings = rec.smoothed, rec.settings
+    d = s.biases[:, 0:3]
+    energy = np.sum(d**2 + s.variance[:, nav.X_D:nav.X_D + 3], axis=1) / 3.0
+    keep = np.ones(s.time_s.shape[0], dtype=bool)
+    for a, b in rec.diagnostics.impact_intervals:
+        keep &= ~((s.time_s >= a - settings.impact_padding_s)
+                  & (s.time_s <= b + settings.impact_padding_s + settings.strike_test_s))
+    return float(np.sqrt(np.mean(energy[keep]))) if keep.any() else float("nan")
 
 
 def _log_likelihood(out, completed) -> float:
