@@ -6,8 +6,8 @@
     python benchmarks/bench_reconstruct.py --ensemble 12 --json       # 12 passages with fresh CFD errors
     python benchmarks/bench_reconstruct.py --strikes 60 --json        # the strike passages among 90 releases
     python benchmarks/bench_reconstruct.py --strikes 60 --sensitivity 3 --json  # ... and their spread
-    python benchmarks/bench_reconstruct.py --field-data-only --model-error-scales 1 0.25 --json  # the model
-        # error chosen by the likelihood (any of the runs above)
+    python benchmarks/bench_reconstruct.py --field-data-only --model-error-scales 1 --json  # any run above at
+        # the full model error, no choice by the likelihood (round 16's default)
 
 Speed: a Sensor Fish drifting for ``--minutes`` in a gridded parabolic channel (float32 grid,
 hydrostatic pressure) is simulated, recorded with the full instrument model, then

@@ -47,7 +47,8 @@ def register(subparsers) -> None:
                    help="Coulomb friction coefficient of the probe on the field's solids (default 0.3)")
     p.add_argument("--model-error-scales", type=float, nargs="+", default=None, metavar="S",
                    help="candidate multipliers of the model-error and flow-error sigmas; the likeliest over the "
-                        "first 30 s is used (default: 1 alone; docs/reconstruction.md)")
+                        "first 30 s whose smoothed disturbance stays within its sigma is used (default: 1 0.25; "
+                        "1 alone: no choice; docs/reconstruction.md)")
     p.add_argument("--truth", default=None, help="truth.csv (docs/reconstruction.md) for metrics.json")
     p.add_argument("--sensitivity", type=int, default=0, metavar="N",
                    help="re-run N times with the tuning settings perturbed by --sensitivity-sd and report how far "
