@@ -1237,15 +1237,16 @@ diagnosis):
   against 0.163 m); on `kaplan_cfd_error` position,
   attitude and coverage are met given its CFD-error level but not "1/3 of the better baseline"
   (0.17 m against 0.15 m; 0.157 m against 0.150 m on the baseline's own span: the IMU sees the flow error only
-  through its change along the path); `kaplan_clean` meets position and attitude but is
-  under-confident (99.0 % inside 2 sigma, round 7). Through saturating blade strikes the attitude
+  through its change along the path); `kaplan_clean` meets position, attitude and, since the
+  model error is chosen by the innovations' likelihood, the band (97.8 % inside 2 sigma; 99.6 %
+  at the full model error; round 17). Through saturating blade strikes the attitude
   now comes back after the strike (re-alignment about the Earth's field, a solid constraint and
   the spin axis's readings through the spin, the re-alignment measured during the spin where
   that is better known, the spin-up bridged, the roll through the spin read about the
   magnetometer's hard iron, the transverse pair compared through its filter and the spin-up
-  deconvolved: 5-16 deg, was 22-134 deg; 65-99.5 % inside 2 sigma; median 4.8 deg over
-  37 strike passages, `bench_reconstruct.py --strikes 60`, and 5.6 deg over 53 held out, against
-  3 deg: the turn about the Earth's field rests on the axial accelerometer against gravity's 3.7
+  deconvolved: 2.1-13.5 deg on the bundled ones, was 22-134 deg; median 2.7 deg over 37 strike
+  passages, `bench_reconstruct.py --strikes 60`, and 4.6 deg over 54 held out, against 3 deg
+  (round 17): the turn about the Earth's field rests on the axial accelerometer against gravity's 3.7
   m/s^2 normal to it, or on the velocity change over a window in the spin, rounds 10-13), and the velocity
   change lost in the clipped accelerometer samples is now predicted from the tracker's contact law
   and chosen by a hypothesis test on the filter's innovations (round 9), but the position still
