@@ -1334,7 +1334,7 @@ def _disturbance_level(rec: Reconstruction) -> float:
     over which their hypotheses are compared (``strike_test_s``).
     """
     s, settings = rec.smoothed, rec.settings
-    d = s.biases[:, 0:3]
+    d = s.biases[:, :3]  # Track.biases starts with d
     energy = np.sum(d**2 + s.variance[:, nav.X_D:nav.X_D + 3], axis=1) / 3.0
     keep = np.ones(s.time_s.shape[0], dtype=bool)
     for a, b in rec.diagnostics.impact_intervals:
