@@ -189,7 +189,12 @@ def test_cli_writes_trajectory_and_metrics(tmp_path, exact_deployment, capsys):
     for name in ("smoothed", "filtered", "strapdown", "model_only"):
         assert metrics[name]["position_rmse_m"] is not None
     assert metrics["smoothed"]["position_rmse_m"] < 0.05
-    assert "position RMSE" in capsys.readouterr().out
+    printed = capsys.readouterr().out
+    assert "position RMSE" in printed
+    # the model error the data chose, with every candidate's figures
+    selection = json.loads((out / "diagnostics.json").read_text())["model_error_selection"]
+    assert [c["scale"] for c in selection["candidates"]] == [1.0, 0.25]
+    assert f"model error x {selection['chosen_scale']:g}" in printed
 
 
 def test_cli_reports_bad_release_as_input_error(tmp_path, exact_deployment, capsys):

@@ -123,6 +123,11 @@ def run_reconstruct(args) -> int:
     d = result.diagnostics
     print(f"{args.recording}: {d.epochs_completed}/{d.epochs} epochs, "
           f"rejected {sum(d.rejected.values())} measurement groups; wrote {out / 'trajectory.csv'}")
+    if d.model_error_selection is not None:
+        tried = ", ".join(f"{c['scale']:g}" + ("" if c["consistent"] else " (its own disturbance above its sigma)")
+                          for c in d.model_error_selection["candidates"])
+        print(f"model error x {d.model_error_selection['chosen_scale']:g} (model_error_accel_sd, flow_error_sd): "
+              f"the likeliest of {tried}")
     for item in d.divergence:
         print(f"warning: divergence {item['t_start']:.2f}-{item['t_end']:.2f} s: {item['reason']}")
     if spread is not None:
