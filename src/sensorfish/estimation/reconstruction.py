@@ -1336,10 +1336,8 @@ def _disturbance_level(rec: Reconstruction) -> float:
     s, settings = rec.smoothed, rec.settings
     d = s.biases[:, :3]  # Track.biases starts with d
     energy = np.sum(d**2 + s.variance[:, nav.X_D:nav.X_D + 3], axis=1) / 3.0
-    keep = np.ones(s.time_s.shape[0], dtype=bool)
-    for a, b in rec.diagnostics.impact_intervals:
-        keep &= ~((s.time_s >= a - settings.impact_padding_s)
-                  & (s.time_s <= b + settings.impact_padding_s + settings.strike_test_s))
+    keep = ~_interval_mask(s.time_s, [(a, b + settings.strike_test_s) for a, b in rec.diagnostics.impact_intervals],
+                           settings.impact_padding_s)
     return float(np.sqrt(np.mean(energy[keep]))) if keep.any() else float("nan")
 
 
@@ -1407,10 +1405,7 @@ def _diagnostics(settings, times, out, completed, n_epochs, impact_intervals, re
     rows = np.arange(accepted.shape[0])
     ratio = nis[rows, g] / np.asarray(nav.GROUP_DOF)[g]
     rejected = np.where(accepted[rows, g] >= 0, (accepted[rows, g] == 0).astype(float), np.nan)
-    in_impact = np.zeros(times.shape[0], dtype=bool)
-    for a, b in impact_intervals:
-        in_impact |= (times >= a - settings.impact_padding_s) & (times <= b + settings.impact_padding_s)
-    ratio = np.where(in_impact, np.nan, ratio)
+    ratio = np.where(_interval_mask(times, impact_intervals, settings.impact_padding_s), np.nan, ratio)
     for (lo, hi, mean_ratio, count), (_, _, rej, _) in zip(_windows(times, ratio, settings.divergence_window_s),
                                                            _windows(times, rejected, settings.divergence_window_s)):
         if count and mean_ratio > settings.divergence_nis_ratio:
