@@ -1,13 +1,16 @@
 """The Numba right-hand side equals the independent NumPy/SciPy matrix-form assembly to 1e-10."""
 
+import zlib
+
 import numpy as np
 import pytest
 
 from sensorfish.dynamics.reference import reference_rhs
 from sensorfish.dynamics.rhs import rigid_body_rhs
 from sensorfish.fields import analytic
+from sensorfish.fields.sampling import sample_flow
 from sensorfish.physics.body import Body, Fluid, body_model, seed001_body, sensor_fish
-from sensorfish.physics.rotation import random_quaternions
+from sensorfish.physics.rotation import random_quaternions, rotation_matrix
 
 FIELDS = [
     analytic.uniform([2.0, -0.5, 0.3]),
@@ -29,21 +32,32 @@ BODIES = [
 @pytest.mark.parametrize("body", BODIES, ids=lambda b: f"{b.shape}-{b.hydrodynamics}")
 @pytest.mark.parametrize("field", FIELDS, ids=["uniform", "parabolic", "shear", "rotation"])
 def test_kernel_matches_reference(body, field):
-    rng = np.random.default_rng(hash((body.shape, body.hydrodynamics, field.kind)) % 2**32)
+    # a str's hash() changes with PYTHONHASHSEED, so it cannot seed a reproducible test
+    rng = np.random.default_rng(zlib.crc32(f"{body.shape}-{body.hydrodynamics}-{field.kind}".encode()))
     model = body_model(body, Fluid())
+    mass_norm = np.linalg.norm(np.linalg.inv(model.inverse_mass), 2)
     derivative = np.empty(13)
     flow = np.empty(30)
-    # slip speeds scaled with the body (a 0.1 mm sphere at 2 m/s would be far outside its model)
+    # body speeds scaled with the body (a 0.1 mm sphere at 2 m/s would be far outside its model)
     speed = 2.0 * min(1.0, body.length / 0.05)
     for quaternion in random_quaternions(rng, 10):
         state = np.concatenate([rng.normal(size=3), quaternion, rng.normal(scale=speed, size=3),
                                 rng.normal(scale=5.0, size=3)])
         assert rigid_body_rhs(0.3, state, model, field, derivative, flow) == 0
         expected = reference_rhs(0.3, state, model, field)
+        # The velocity-product (Coriolis, Munk) terms are cross products of a momentum with a velocity,
+        # each rounded at eps |M| |nu|^2 whatever the order of evaluation; on a 1 mm sphere at 8 m/s
+        # slip that rounding of its Munk moment (zero in exact arithmetic) divided by its tiny inertia
+        # is 1e-10 of its angular acceleration, in either engine.
+        sample_flow(field, state[:3], 0.3, flow)
+        slip = np.linalg.norm(state[7:10]) + np.linalg.norm(flow[:3])
+        momentum_rounding = 2 * np.finfo(float).eps * mass_norm * slip**2
         # relative to each block's size: position, quaternion, linear and angular acceleration
         for block in (slice(0, 3), slice(3, 7), slice(7, 10), slice(10, 13)):
             scale = np.max(np.abs(expected[block]))
-            assert np.max(np.abs(derivative[block] - expected[block])) <= 1e-10 * scale
+            rows = slice(block.start - 7, block.stop - 7)
+            floor = np.linalg.norm(model.inverse_mass[rows], 2) * momentum_rounding if block.start >= 7 else 0.0
+            assert np.max(np.abs(derivative[block] - expected[block])) <= 1e-10 * scale + floor
 
 
 def coefficient_vehicles():
