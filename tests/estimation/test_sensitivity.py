@@ -50,7 +50,8 @@ def _spread(name):
         return reconstruct(recording, field, release, release_time=1.0, field_time_offset=-1.0, impacts=impacts,
                            settings=settings, baselines=baselines)
 
-    return sensitivity(run(FilterSettings()), lambda s: run(s, False), runs=3, relative_sd=0.01, seed=0)
+    # one branch's own covariance, as reconstruct reports it where it folds no spread
+    return sensitivity(run(FilterSettings(branch_runs=0)), lambda s: run(s, False), runs=3, relative_sd=0.01, seed=0)
 
 
 def test_a_passage_without_strikes_stays_inside_its_own_sigma():

@@ -128,6 +128,12 @@ def run_reconstruct(args) -> int:
                           for c in d.model_error_selection["candidates"])
         print(f"model error x {d.model_error_selection['chosen_scale']:g} (model_error_accel_sd, flow_error_sd): "
               f"the likeliest of {tried}")
+    if d.branch_spread is not None:
+        b = d.branch_spread
+        print(f"{b['discrete_choices']} discrete choice(s) (strike hypotheses, re-alignments): re-run {b['runs']} times "
+              f"with the tuning perturbed by {100 * b['relative_sd']:g} %, "
+              + (f"the track moves by {b['position_spread_median_m']:.3f} m and {b['attitude_spread_median_deg']:.2f} "
+                 "deg (medians), included in trajectory.csv's sigmas" if b["folded"] else f"not folded: {b['reason']}"))
     for item in d.divergence:
         print(f"warning: divergence {item['t_start']:.2f}-{item['t_end']:.2f} s: {item['reason']}")
     if spread is not None:
@@ -138,9 +144,12 @@ def run_reconstruct(args) -> int:
               f"moves by {summary['position_spread_median_m']:.3f} m and {summary['attitude_spread_median_deg']:.2f} "
               f"deg (medians)")
         if summary["flagged"]:
+            folded = (d.branch_spread or {}).get("folded", False)
             print(f"warning: at {100 * summary['position_spread_beyond_sigma_fraction']:.0f} % of epochs the "
-                  "perturbed runs move the position by more than its own 1-sigma: the covariance understates "
-                  "this passage's uncertainty")
+                  "perturbed runs move the position by more than its own 1-sigma: "
+                  + ("the passage's result turns on its tuning (trajectory.csv's sigmas include the spread of "
+                     f"{d.branch_spread['runs']} such runs, diagnostics.json branch_spread)" if folded else
+                     "the covariance understates this passage's uncertainty"))
     if truth is not None:
         metrics = evaluate(result, truth)
         to_json(metrics, out / "metrics.json")

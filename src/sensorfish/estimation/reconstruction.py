@@ -141,6 +141,13 @@ class FilterSettings:
     realignment_min_turn_deg: float = 10.0
     realignment_min_force: float = 1.5  # m/s^2, normal to the field, of the measured and the expected force
     realignment_sd: float = 0.15  # rad, 1-sigma of a measured turn
+    # where the reconstruction made a discrete choice (a strike's impulse hypothesis, a
+    # re-alignment), it is repeated branch_runs times with the tuning perturbed by branch_sd
+    # (relative, seeded by branch_seed) and the spread is added to the smoothed covariance
+    # (sensitivity.py; 0: not done)
+    branch_runs: int = 4
+    branch_sd: float = 0.01
+    branch_seed: int = 0
 
     def __post_init__(self):
         for name in ("epoch_samples", "jacobian_samples", "magnetometer_every", "realignment_window_epochs",
@@ -171,6 +178,12 @@ class FilterSettings:
                 raise InputError(f"filter setting {name} must be a non-negative number, got {value!r}")
         if not (isinstance(self.contact_restitution, (int, float)) and 0.0 <= self.contact_restitution <= 1.0):
             raise InputError(f"filter setting contact_restitution must be in [0, 1], got {self.contact_restitution!r}")
+        for name in ("branch_runs", "branch_seed"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 0:
+                raise InputError(f"filter setting {name} must be a non-negative integer, got {value!r}")
+        if not (isinstance(self.branch_sd, (int, float)) and math.isfinite(self.branch_sd) and self.branch_sd > 0):
+            raise InputError(f"filter setting branch_sd must be a positive number, got {self.branch_sd!r}")
         if not 0.0 < self.gate_probability <= 1.0:
             raise InputError(f"filter setting gate_probability must be in (0, 1], got {self.gate_probability}")
 
@@ -214,6 +227,7 @@ class Diagnostics:
     strike_impulses: list = dc_field(default_factory=list)  # one record per impact (_StrikeImpulses)
     log_likelihood: float = float("nan")  # of the forward pass's innovations (_log_likelihood)
     model_error_selection: dict | None = None  # the model-error scales tried (reconstruct)
+    branch_spread: dict | None = None  # the perturbed runs' spread folded into the smoothed covariance (reconstruct)
 
     @property
     def diverged(self) -> bool:
@@ -227,7 +241,7 @@ class Diagnostics:
             "divergence": self.divergence, "impact_intervals": self.impact_intervals, "timings_s": self.timings_s,
             "realignments": self.realignments, "still_gyro_bias": self.still_gyro_bias,
             "strike_impulses": self.strike_impulses, "log_likelihood": self.log_likelihood,
-            "model_error_selection": self.model_error_selection,
+            "model_error_selection": self.model_error_selection, "branch_spread": self.branch_spread,
         }
 
 
@@ -431,11 +445,47 @@ def reconstruct(recording, field, release, *, body=None, fluid=None, settings: F
     used for the whole recording (none such: the largest scale).
     ``Reconstruction.settings`` are then the settings of that run and
     ``diagnostics.model_error_selection`` has every candidate's log-likelihood.
+
+    Where the reconstruction made a discrete choice (a strike's impulse hypothesis, a
+    re-alignment after lost attitude), one branch's covariance understates its uncertainty: a
+    near tie goes the other way when the tuning moves by 0.2 % (benchmarks/RESULTS.md, round 15).
+    It is then repeated ``settings.branch_runs`` times with the tuning perturbed
+    (:func:`sensorfish.estimation.sensitivity.sensitivity`) and the runs' second moment about it
+    is added to the smoothed track's covariance (``diagnostics.branch_spread``); the filtered
+    track keeps the filter's own.
     """
     settings = settings or FilterSettings()
     options = dict(body=body, fluid=fluid, release_time=release_time, recovery=recovery,
                    release_sigma_m=release_sigma_m, waypoints=waypoints, impacts=impacts,
                    field_time_offset=field_time_offset, initial_quaternion=initial_quaternion)
+    rec = _chosen_reconstruction(recording, field, release, settings, baselines, options)
+    diagnostics = rec.diagnostics
+    choices = sum(record["candidates"] > 0 for record in diagnostics.strike_impulses) + len(diagnostics.realignments)
+    if not (rec.settings.branch_runs and choices):
+        return rec
+    from .sensitivity import sensitivity, with_spread
+
+    def rerun(perturbed):
+        return _reconstruct_at(recording, field, release, settings=perturbed, baselines=False, **options)[0]
+
+    record = {"runs": rec.settings.branch_runs, "relative_sd": rec.settings.branch_sd, "seed": rec.settings.branch_seed,
+              "discrete_choices": int(choices)}
+    try:
+        spread = sensitivity(rec, rerun, rec.settings.branch_runs, rec.settings.branch_sd, rec.settings.branch_seed)
+    except ValueError as error:  # a perturbed run stopped at another epoch (diverged): nothing to compare
+        return dataclasses.replace(rec, diagnostics=dataclasses.replace(
+            diagnostics, branch_spread={**record, "folded": False, "reason": str(error)}))
+    summary = spread.summary()
+    record.update(folded=True, position_spread_median_m=summary["position_spread_median_m"],
+                  position_spread_max_m=summary["position_spread_max_m"],
+                  attitude_spread_median_deg=summary["attitude_spread_median_deg"],
+                  attitude_spread_max_deg=summary["attitude_spread_max_deg"])
+    return dataclasses.replace(rec, smoothed=with_spread(rec.smoothed, spread),
+                               diagnostics=dataclasses.replace(diagnostics, branch_spread=record))
+
+
+def _chosen_reconstruction(recording, field, release, settings, baselines, options):
+    """:func:`reconstruct` before the branch spread: the run at the chosen model-error scale."""
 
     def scaled(scale):
         return dataclasses.replace(settings, model_error_scales=(1.0,),

@@ -9,6 +9,10 @@ spread directly: the reconstruction is repeated with every tuning setting in :da
 multiplied by ``exp(relative_sd * N(0, 1))`` (one draw per setting and run, from a generator
 seeded explicitly, so the result is the same for the same seed) and each run's smoothed track is
 compared with the nominal one epoch by epoch.
+
+:func:`with_spread` adds that spread to the smoothed covariance, so the reported uncertainty
+covers the branches as well as the one the nominal took: :func:`sensorfish.estimation.reconstruct`
+does so wherever it made such a choice (``FilterSettings.branch_runs``).
 """
 
 from __future__ import annotations
@@ -38,6 +42,10 @@ class Sensitivity:
     ``position_spread_m`` and ``attitude_spread_deg`` are, per epoch, the RMS over the runs of the
     distance (m) and the rotation angle (deg) between a run's smoothed estimate and the nominal's;
     ``position_sigma_m`` is the nominal's own 1-sigma radius, ``sqrt(trace(P_pos) / 3)``.
+    ``spread_covariance9`` (N, 9, 9) is the mean over the runs of ``e e^T``, ``e`` a run's
+    difference from the nominal in the layout of ``Track.covariance9`` (position, body velocity,
+    body-axes attitude error, as :func:`sensorfish.estimation.metrics.consistency` takes the
+    truth's difference): the second moment about the nominal, the estimate that is reported.
     """
 
     runs: int
@@ -47,6 +55,7 @@ class Sensitivity:
     position_spread_m: np.ndarray
     attitude_spread_deg: np.ndarray
     position_sigma_m: np.ndarray
+    spread_covariance9: np.ndarray
 
     def summary(self) -> dict:
         """The figures a reader needs: medians and maxima of the spreads, and the fraction of
@@ -74,23 +83,40 @@ def perturbed_settings(settings, relative_sd: float, rng: np.random.Generator):
 def sensitivity(nominal, rerun: Callable, runs: int, relative_sd: float = 0.01, seed: int = 0) -> Sensitivity:
     """Spread of ``rerun(settings)`` (a :class:`Reconstruction`) around ``nominal`` over ``runs`` draws.
 
-    ``rerun`` repeats the nominal's call with other settings (baselines are not needed); the
-    draws come from ``numpy.random.default_rng(seed)`` in order, one run after the other.
+    ``rerun`` repeats the nominal's call with other settings (baselines are not needed; the runs
+    fold no spread of their own, ``branch_runs = 0``); the draws come from
+    ``numpy.random.default_rng(seed)`` in order, one run after the other.
     """
     if runs < 1:
         raise ValueError(f"runs must be >= 1, got {runs}")
     reference = nominal.smoothed
     rng = np.random.default_rng(seed)
-    distance2 = np.zeros(reference.time_s.size)
-    angle2 = np.zeros(reference.time_s.size)
+    second_moment = np.zeros((reference.time_s.size, 9, 9))
     for _ in range(runs):
-        track = rerun(perturbed_settings(nominal.settings, relative_sd, rng)).smoothed
+        settings = replace(perturbed_settings(nominal.settings, relative_sd, rng), branch_runs=0)
+        track = rerun(settings).smoothed
         if track.time_s.shape != reference.time_s.shape or not np.array_equal(track.time_s, reference.time_s):
             raise ValueError("a perturbed run's epochs differ from the nominal's (settings that change the epochs "
                              "are not perturbed)")
-        distance2 += np.sum((track.position - reference.position) ** 2, axis=1)
-        angle2 += np.sum(attitude_errors(reference.quaternion, track.quaternion) ** 2, axis=1)
+        difference = np.concatenate([track.position - reference.position, track.velocity_body - reference.velocity_body,
+                                     attitude_errors(reference.quaternion, track.quaternion)], axis=1)
+        second_moment += difference[:, :, None] * difference[:, None, :]
+    second_moment /= runs
+    diagonal = np.einsum("nii->ni", second_moment)
     sigma = np.sqrt(np.trace(reference.covariance9[:, 0:3, 0:3], axis1=1, axis2=2) / 3.0)
     return Sensitivity(runs=runs, relative_sd=relative_sd, seed=seed, time_s=reference.time_s.copy(),
-                       position_spread_m=np.sqrt(distance2 / runs), attitude_spread_deg=np.degrees(np.sqrt(angle2 / runs)),
-                       position_sigma_m=sigma)
+                       position_spread_m=np.sqrt(diagonal[:, 0:3].sum(axis=1)),
+                       attitude_spread_deg=np.degrees(np.sqrt(diagonal[:, 6:9].sum(axis=1))),
+                       position_sigma_m=sigma, spread_covariance9=second_moment)
+
+
+def with_spread(track, spread: Sensitivity):
+    """``track`` (a ``Track``) with ``spread``'s second moment added to its covariance over position,
+    body velocity and attitude (``covariance9`` and the matching ``variance`` columns)."""
+    if not np.array_equal(track.time_s, spread.time_s):
+        raise ValueError("the spread's epochs differ from the track's")
+    variance = track.variance.copy()
+    # the error state's first nine entries are position, body velocity and attitude too
+    # (navigation.ERROR_STATE_NAMES)
+    variance[:, 0:9] += np.einsum("nii->ni", spread.spread_covariance9)
+    return replace(track, covariance9=track.covariance9 + spread.spread_covariance9, variance=variance)

@@ -1,0 +1,114 @@
+"""The spread over perturbed runs folded into the smoothed covariance where the reconstruction chose a branch.
+
+``kaplan_wall_scrape``'s strike hypothesis test sits on a near tie (benchmarks/RESULTS.md, round 15):
+with the branches' spread in its covariance it is far less over-confident, and the estimate itself
+does not move. ``kaplan_clean`` makes no discrete choice, so nothing is re-run there.
+"""
+
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from sensorfish.errors import InputError
+from sensorfish.estimation import FilterSettings, read_truth_csv, reconstruct
+from sensorfish.estimation.output import evaluate
+from sensorfish.estimation.sensitivity import sensitivity, with_spread
+from sensorfish.events.detect import detect_events
+from sensorfish.fields.native import load_field
+from sensorfish.sensors.recording import read_recording
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+def _passage(name):
+    recording = read_recording(REPO / "field_data" / name / "recording.h5")
+    truth = read_truth_csv(REPO / "field_data" / name / "truth.csv")
+    field = load_field(REPO / "cfd_fields" / "kaplan.h5").to_flow_field()
+    release = truth.position[np.searchsorted(truth.time_s, 1.0)]
+    impacts = [(e.t_start, e.t_end) for e in detect_events(recording) if e.kind in ("strike", "scrape")]
+
+    def run(settings):
+        return reconstruct(recording, field, release, release_time=1.0, field_time_offset=-1.0, impacts=impacts,
+                           settings=settings, baselines=False)
+
+    return run, truth
+
+
+@pytest.fixture(scope="module")
+def wall_scrape():
+    run, truth = _passage("kaplan_wall_scrape")
+    return run, truth, run(FilterSettings()), run(FilterSettings(branch_runs=0))
+
+
+def test_the_fold_adds_the_runs_second_moment_and_leaves_the_estimate(wall_scrape):
+    run, _, folded, one_branch = wall_scrape
+    record = folded.diagnostics.branch_spread
+    assert record["folded"] and record["runs"] == 4 and record["discrete_choices"] >= 1
+    assert one_branch.diagnostics.branch_spread is None
+    for name in ("position", "quaternion", "velocity_body"):
+        np.testing.assert_array_equal(getattr(folded.smoothed, name), getattr(one_branch.smoothed, name))
+    np.testing.assert_array_equal(folded.filtered.covariance9, one_branch.filtered.covariance9)
+    # the same four draws by hand: each run's difference from the nominal, its mean outer product added
+    spread = sensitivity(one_branch, run, 4, 0.01, 0)
+    np.testing.assert_allclose(folded.smoothed.covariance9, one_branch.smoothed.covariance9 + spread.spread_covariance9,
+                               rtol=0, atol=1e-12)
+    diagonal = np.einsum("nii->ni", spread.spread_covariance9)
+    np.testing.assert_allclose(np.sqrt(diagonal[:, 0:3].sum(axis=1)), spread.position_spread_m, rtol=1e-12)
+    assert np.all(np.linalg.eigvalsh(spread.spread_covariance9) > -1e-12)  # a second moment is semi-definite
+    assert record["position_spread_max_m"] == pytest.approx(spread.summary()["position_spread_max_m"])
+
+
+def test_the_near_tie_is_no_longer_hidden_by_the_covariance(wall_scrape):
+    _, truth, folded, one_branch = wall_scrape
+    before, after = evaluate(one_branch, truth)["smoothed"], evaluate(folded, truth)["smoothed"]
+    # measured 0.738 -> 0.872 inside 2 sigma and NEES 100 -> 33 (9 expected); accuracy the same
+    assert before["within_2sigma_all"] < 0.80 < 0.85 < after["within_2sigma_all"]
+    assert after["nees_mean"] < 0.5 * before["nees_mean"]
+    assert after["position_rmse_m"] == before["position_rmse_m"]
+
+
+def test_a_passage_without_choices_is_not_rerun():
+    run, _ = _passage("kaplan_clean")
+    default, one_branch = run(FilterSettings()), run(FilterSettings(branch_runs=0))
+    assert default.diagnostics.branch_spread is None
+    assert not default.diagnostics.strike_impulses and not default.diagnostics.realignments
+    np.testing.assert_array_equal(default.smoothed.covariance9, one_branch.smoothed.covariance9)
+
+
+def test_with_spread_needs_the_same_epochs(wall_scrape):
+    run, _, _, one_branch = wall_scrape
+    spread = sensitivity(one_branch, run, 1, 0.01, 0)
+    shorter = replace(one_branch.smoothed, time_s=one_branch.smoothed.time_s + 1e-3)
+    with pytest.raises(ValueError, match="epochs"):
+        with_spread(shorter, spread)
+
+
+@pytest.mark.parametrize("setting, value", [("branch_runs", -1), ("branch_runs", 1.5), ("branch_seed", -2),
+                                            ("branch_sd", 0.0), ("branch_sd", float("nan"))])
+def test_bad_branch_settings_name_the_setting(setting, value):
+    with pytest.raises(InputError, match=setting):
+        FilterSettings(**{setting: value})
+
+
+def test_the_cli_reports_the_spread_it_folded(tmp_path, capsys):
+    from sensorfish.cli.main import main
+
+    truth = read_truth_csv(REPO / "field_data" / "kaplan_wall_scrape" / "truth.csv")
+    release = truth.position[np.searchsorted(truth.time_s, 1.0)]
+    out = tmp_path / "o"
+    code = main(["reconstruct", str(REPO / "field_data" / "kaplan_wall_scrape" / "recording.h5"), "--field",
+                 str(REPO / "cfd_fields" / "kaplan.h5"), "--release", *map(str, release), "--release-time", "1.0",
+                 "--field-time-offset", "-1.0", "--out", str(out)])
+    assert code == 0
+    import json
+
+    record = json.loads((out / "diagnostics.json").read_text())["branch_spread"]
+    assert record["folded"] and record["runs"] == 4
+    printed = capsys.readouterr().out
+    assert "re-run 4 times" in printed and "included in trajectory.csv's sigmas" in printed
+    # the sigma columns are the folded covariance's: the position's exceeds the spread's median
+    table = np.genfromtxt(out / "trajectory.csv", delimiter=",", names=True)
+    radius = np.sqrt(table["sigma_x"] ** 2 + table["sigma_y"] ** 2 + table["sigma_z"] ** 2)
+    assert np.median(radius) > record["position_spread_median_m"]
