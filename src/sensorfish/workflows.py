@@ -158,8 +158,12 @@ def run_demo(out_dir, seed: int = 0, releases: int = DEMO_RELEASES,
     metrics = evaluate(result, truth)
     to_json(metrics, reconstruction_dir / "metrics.json")
     smoothed = metrics["smoothed"]
+    model = metrics["model_only"]
+    # the model-only baseline stops where it meets a solid or leaves the grid: say over how much
+    stopped = ("" if result.model_only_status == "ok"
+               else f" over its first {model['coverage']:.0%}, then {result.model_only_status}")
     progress(f"      smoothed position RMSE {smoothed['position_rmse_m']:.2f} m (model only "
-             f"{metrics['model_only']['position_rmse_m']:.2f} m), attitude RMSE {smoothed['attitude_rmse_deg']:.1f} deg, "
+             f"{model['position_rmse_m']:.2f} m{stopped}), attitude RMSE {smoothed['attitude_rmse_deg']:.1f} deg, "
              f"truth within 2 sigma {smoothed['within_2sigma_all']:.0%} -> {reconstruction_dir}")
     trajectory = Trajectory.from_track(result.smoothed)
     detected = locate_events(detected, trajectory, field, field_time_offset=-spec.pipe_duration, seed=seed)
