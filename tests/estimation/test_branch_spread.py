@@ -5,12 +5,14 @@ with the branches' spread in its covariance it is far less over-confident, and t
 does not move. ``kaplan_clean`` makes no discrete choice, so nothing is re-run there.
 """
 
+import json
 from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+from sensorfish.cli.main import main
 from sensorfish.errors import InputError
 from sensorfish.estimation import FilterSettings, read_truth_csv, reconstruct
 from sensorfish.estimation.output import evaluate
@@ -93,8 +95,6 @@ def test_bad_branch_settings_name_the_setting(setting, value):
 
 
 def test_the_cli_reports_the_spread_it_folded(tmp_path, capsys):
-    from sensorfish.cli.main import main
-
     truth = read_truth_csv(REPO / "field_data" / "kaplan_wall_scrape" / "truth.csv")
     release = truth.position[np.searchsorted(truth.time_s, 1.0)]
     out = tmp_path / "o"
@@ -102,8 +102,6 @@ def test_the_cli_reports_the_spread_it_folded(tmp_path, capsys):
                  str(REPO / "cfd_fields" / "kaplan.h5"), "--release", *map(str, release), "--release-time", "1.0",
                  "--field-time-offset", "-1.0", "--out", str(out)])
     assert code == 0
-    import json
-
     record = json.loads((out / "diagnostics.json").read_text())["branch_spread"]
     assert record["folded"] and record["runs"] == 4
     printed = capsys.readouterr().out
@@ -112,3 +110,17 @@ def test_the_cli_reports_the_spread_it_folded(tmp_path, capsys):
     table = np.genfromtxt(out / "trajectory.csv", delimiter=",", names=True)
     radius = np.sqrt(table["sigma_x"] ** 2 + table["sigma_y"] ** 2 + table["sigma_z"] ** 2)
     assert np.median(radius) > record["position_spread_median_m"]
+
+
+def test_a_run_that_cannot_be_compared_leaves_the_covariance_and_says_why(wall_scrape, monkeypatch):
+    from sensorfish.estimation import reconstruction
+
+    def stopped_early(*args, **kwargs):
+        raise ValueError("a perturbed run's epochs differ from the nominal's")
+
+    run, _, _, one_branch = wall_scrape
+    monkeypatch.setattr(reconstruction, "sensitivity", stopped_early)
+    rec = run(FilterSettings())
+    record = rec.diagnostics.branch_spread
+    assert record["folded"] is False and "epochs differ" in record["reason"]
+    np.testing.assert_array_equal(rec.smoothed.covariance9, one_branch.smoothed.covariance9)

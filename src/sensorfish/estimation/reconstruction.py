@@ -35,6 +35,7 @@ from .attitude import rotate_body, rotation_vector_from_matrix, triad
 from .baselines import model_only, strapdown
 from .kalman import error_state_rts, innovation_log_likelihood
 from .saturation import clipped_axes, fill_clipped_rates, group_delay_s, lowpass_response, passes_whole, runs
+from .sensitivity import sensitivity, with_spread
 from .metrics import inertial_velocity
 
 
@@ -463,7 +464,6 @@ def reconstruct(recording, field, release, *, body=None, fluid=None, settings: F
     choices = sum(record["candidates"] > 0 for record in diagnostics.strike_impulses) + len(diagnostics.realignments)
     if not (rec.settings.branch_runs and choices):
         return rec
-    from .sensitivity import sensitivity, with_spread
 
     def rerun(perturbed):
         return _reconstruct_at(recording, field, release, settings=perturbed, baselines=False, **options)[0]
