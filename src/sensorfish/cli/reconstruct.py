@@ -28,6 +28,11 @@ def register(subparsers) -> None:
     p.add_argument("--release-time", type=float, default=None, help="release time on the recording clock, s "
                    "(default: the first sample)")
     p.add_argument("--release-sigma", type=float, default=0.05, help="1-sigma of the release point, m")
+    p.add_argument("--release-velocity", nargs=3, type=float, metavar=("VX", "VY", "VZ"), default=None,
+                   help="the probe's velocity at release where it is known (an injection pipe's exit), m/s, "
+                        "inertial (default: the model's flow there, with the settings' small slip)")
+    p.add_argument("--release-velocity-sigma", type=float, default=0.1,
+                   help="1-sigma per axis of --release-velocity, m/s (default 0.1)")
     p.add_argument("--recovery", nargs=3, type=float, metavar=("X", "Y", "Z"), default=None,
                    help="recovery point, m, at --recovery-time")
     p.add_argument("--recovery-time", type=float, default=None, help="s (default: the last sample)")
@@ -77,6 +82,10 @@ def run_reconstruct(args) -> int:
         raise InputError(f"--sensitivity must be >= 0, got {args.sensitivity}")
     if not args.sensitivity_sd > 0:
         raise InputError(f"--sensitivity-sd must be > 0, got {args.sensitivity_sd}")
+    if args.release_velocity is not None and not all(math.isfinite(v) for v in args.release_velocity):
+        raise InputError(f"--release-velocity must be 3 finite numbers (m/s), got {args.release_velocity}")
+    if not (math.isfinite(args.release_velocity_sigma) and args.release_velocity_sigma > 0):
+        raise InputError(f"--release-velocity-sigma must be > 0 (m/s), got {args.release_velocity_sigma}")
     recording = read_recording(args.recording)
     field = field_from_file(args.field)
     options = {}
@@ -106,7 +115,9 @@ def run_reconstruct(args) -> int:
 
     def run(settings, baselines=True):
         return reconstruct(recording, field, tuple(args.release), settings=settings, release_time=args.release_time,
-                           recovery=recovery, release_sigma_m=args.release_sigma, impacts=impacts,
+                           recovery=recovery, release_sigma_m=args.release_sigma,
+                           release_velocity=args.release_velocity,
+                           release_velocity_sigma_m_s=args.release_velocity_sigma, impacts=impacts,
                            field_time_offset=offset, baselines=baselines)
 
     result = run(settings)

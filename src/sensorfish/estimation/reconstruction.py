@@ -426,7 +426,8 @@ def _initial_attitude(recording, field, release, t_field, valid_acc, s0, n, eart
 
 def reconstruct(recording, field, release, *, body=None, fluid=None, settings: FilterSettings | None = None,
                 release_time: float | None = None, recovery: PositionFix | None = None,
-                release_sigma_m: float = 0.05, waypoints=(), impacts=(), field_time_offset: float = 0.0,
+                release_sigma_m: float = 0.05, release_velocity=None, release_velocity_sigma_m_s: float = 0.1,
+                waypoints=(), impacts=(), field_time_offset: float = 0.0,
                 initial_quaternion=None, baselines: bool = True) -> Reconstruction:
     """Model-aided EKF and RTS smoother over ``recording`` (see the module docstrings).
 
@@ -437,6 +438,10 @@ def reconstruct(recording, field, release, *, body=None, fluid=None, settings: F
     ``field_time_offset`` is the field's clock at recording time 0 (the runner phase of a
     rotating field). ``initial_quaternion`` replaces the attitude the filter would derive
     from the first epoch's specific force and magnetic field (e.g. from a still period).
+    ``release_velocity`` (m/s, inertial) is the probe's velocity at release where it is known
+    (an injection pipe's exit speed), with a 1-sigma per axis of ``release_velocity_sigma_m_s``
+    independent of the flow error; by default the probe starts with the model's flow there and
+    a slip of ``settings.initial_velocity_sd``.
 
     With more than one of ``settings.model_error_scales`` the data choose how wrong the model
     is: the filter and smoother run with the model-error and flow-error sigmas multiplied by each
@@ -457,7 +462,8 @@ def reconstruct(recording, field, release, *, body=None, fluid=None, settings: F
     """
     settings = settings or FilterSettings()
     options = dict(body=body, fluid=fluid, release_time=release_time, recovery=recovery,
-                   release_sigma_m=release_sigma_m, waypoints=waypoints, impacts=impacts,
+                   release_sigma_m=release_sigma_m, release_velocity=release_velocity,
+                   release_velocity_sigma_m_s=release_velocity_sigma_m_s, waypoints=waypoints, impacts=impacts,
                    field_time_offset=field_time_offset, initial_quaternion=initial_quaternion)
     rec = _chosen_reconstruction(recording, field, release, settings, baselines, options)
     diagnostics = rec.diagnostics
@@ -529,7 +535,8 @@ def _chosen_reconstruction(recording, field, release, settings, baselines, optio
 
 def _reconstruct_at(recording, field, release, *, body=None, fluid=None, settings: FilterSettings,
                     release_time: float | None = None, recovery: PositionFix | None = None,
-                    release_sigma_m: float = 0.05, waypoints=(), impacts=(), field_time_offset: float = 0.0,
+                    release_sigma_m: float = 0.05, release_velocity=None, release_velocity_sigma_m_s: float = 0.1,
+                    waypoints=(), impacts=(), field_time_offset: float = 0.0,
                     initial_quaternion=None, baselines: bool = True, selection_s: float | None = None):
     """:func:`reconstruct` with one set of settings; with ``selection_s``, over at most that long
     after the release. Returns (the reconstruction, whether it covers the whole recording)."""
@@ -545,6 +552,12 @@ def _reconstruct_at(recording, field, release, *, body=None, fluid=None, setting
     release = np.asarray(release, dtype=float)
     if release.shape != (3,) or not np.all(np.isfinite(release)):
         raise InputError(f"release must be 3 finite coordinates (m), got {release!r}")
+    if release_velocity is not None:
+        release_velocity = np.asarray(release_velocity, dtype=float)
+        if release_velocity.shape != (3,) or not np.all(np.isfinite(release_velocity)):
+            raise InputError(f"release velocity must be 3 finite components (m/s), got {release_velocity!r}")
+        if not (math.isfinite(release_velocity_sigma_m_s) and release_velocity_sigma_m_s > 0):
+            raise InputError(f"release velocity sigma must be a positive number (m/s), got {release_velocity_sigma_m_s!r}")
     release_time = float(time_s[0] if release_time is None else release_time)
     s0 = int(np.searchsorted(time_s, release_time - 1e-9))
     M = settings.epoch_samples
@@ -622,28 +635,29 @@ def _reconstruct_at(recording, field, release, *, body=None, fluid=None, setting
     alignment = max(1, int(round(settings.alignment_s * recording.sample_rate_hz)))
     e0, flow_velocity = _initial_attitude(recording, field, release, t_field[s0], valid_acc, s0, alignment, earth,
                                           inst.gravity, use_mag, inst.lever_a, gyro_bias0, mag_delay_s=mag_delay)
+    start_velocity = flow_velocity if release_velocity is None else release_velocity
     if initial_quaternion is not None:
         e0 = np.asarray(initial_quaternion, dtype=float) / np.linalg.norm(initial_quaternion)
     else:
         # second pass: the flow accelerates the probe from the moment of release, so pair the
         # measured mean specific force with the model's mean over the same window
         window = t_field[s0] + np.array([0.0, alignment / recording.sample_rate_hz])
-        state = np.concatenate([release, e0, rotation_matrix(e0) @ flow_velocity, gyro[s0]])
+        state = np.concatenate([release, e0, rotation_matrix(e0) @ start_velocity, gyro[s0]])
         states, _ = model_only(model, field, state, window)
         if np.all(np.isfinite(states[-1])):
             v_end = rotation_matrix(np.ascontiguousarray(states[-1, 3:7])).T @ states[-1, 7:10]
-            mean_acceleration = (v_end - flow_velocity) / (window[1] - window[0])
+            mean_acceleration = (v_end - start_velocity) / (window[1] - window[0])
             e0, _ = _initial_attitude(recording, field, release, t_field[s0], valid_acc, s0, alignment, earth,
                                       inst.gravity, use_mag, inst.lever_a, gyro_bias0, mean_acceleration,
                                       mag_delay_s=mag_delay)
     nom0 = np.zeros(nav.NOM)
     nom0[nav.N_P:nav.N_P + 3] = release
     nom0[nav.N_E:nav.N_E + 4] = e0
-    nom0[nav.N_V:nav.N_V + 3] = rotation_matrix(e0) @ flow_velocity
+    nom0[nav.N_V:nav.N_V + 3] = rotation_matrix(e0) @ start_velocity
     nom0[nav.N_BG:nav.N_BG + 3] = gyro_bias0
     sd = np.zeros(nav.NX)
     sd[nav.X_P:nav.X_P + 3] = release_sigma_m
-    sd[nav.X_V:nav.X_V + 3] = settings.initial_velocity_sd
+    sd[nav.X_V:nav.X_V + 3] = settings.initial_velocity_sd if release_velocity is None else release_velocity_sigma_m_s
     sd[nav.X_TH:nav.X_TH + 3] = settings.initial_attitude_sd
     if not use_mag:
         sd[nav.X_TH + 2] = 1.0
@@ -660,12 +674,14 @@ def _reconstruct_at(recording, field, release, *, body=None, fluid=None, setting
     # there plus the slip: v = Q (V + dV) + slip, with the slip (initial_velocity_sd)
     # independent of dV; uncorrelated v and dV would start the filter with a slip of
     # sqrt(initial_velocity_sd^2 + flow_error_sd^2) that the accelerometer hardly sees
-    # (drag is quadratic in a small slip)
-    Q0 = rotation_matrix(e0)
-    flow_cov = P0[nav.X_DV:nav.X_DV + 3, nav.X_DV:nav.X_DV + 3]
-    P0[nav.X_V:nav.X_V + 3, nav.X_V:nav.X_V + 3] += Q0 @ flow_cov @ Q0.T
-    P0[nav.X_V:nav.X_V + 3, nav.X_DV:nav.X_DV + 3] = Q0 @ flow_cov
-    P0[nav.X_DV:nav.X_DV + 3, nav.X_V:nav.X_V + 3] = (Q0 @ flow_cov).T
+    # (drag is quadratic in a small slip). A velocity measured at release is independent of the
+    # flow error instead, and the slip's prior is then that of both
+    if release_velocity is None:
+        Q0 = rotation_matrix(e0)
+        flow_cov = P0[nav.X_DV:nav.X_DV + 3, nav.X_DV:nav.X_DV + 3]
+        P0[nav.X_V:nav.X_V + 3, nav.X_V:nav.X_V + 3] += Q0 @ flow_cov @ Q0.T
+        P0[nav.X_V:nav.X_V + 3, nav.X_DV:nav.X_DV + 3] = Q0 @ flow_cov
+        P0[nav.X_DV:nav.X_DV + 3, nav.X_V:nav.X_V + 3] = (Q0 @ flow_cov).T
 
     par = _parameters(settings, inst, field, use_mag, mag_delay)
     fixes = sorted(([recovery] if recovery is not None else []) + list(waypoints), key=lambda f: f.time_s)
