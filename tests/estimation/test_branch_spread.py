@@ -100,12 +100,14 @@ def test_the_cli_reports_the_spread_it_folded(tmp_path, capsys):
     out = tmp_path / "o"
     code = main(["reconstruct", str(REPO / "field_data" / "kaplan_wall_scrape" / "recording.h5"), "--field",
                  str(REPO / "cfd_fields" / "kaplan.h5"), "--release", *map(str, release), "--release-time", "1.0",
-                 "--field-time-offset", "-1.0", "--out", str(out)])
+                 "--field-time-offset", "-1.0", "--sensitivity", "3", "--out", str(out)])
     assert code == 0
     record = json.loads((out / "diagnostics.json").read_text())["branch_spread"]
     assert record["folded"] and record["runs"] == 4
     printed = capsys.readouterr().out
     assert "re-run 4 times" in printed and "included in trajectory.csv's sigmas" in printed
+    # --sensitivity's runs still move it beyond its sigma (82 % of epochs): said as tuning, not as hidden spread
+    assert "turns on its tuning" in printed and "understates" not in printed
     # the sigma columns are the folded covariance's: the position's exceeds the spread's median
     table = np.genfromtxt(out / "trajectory.csv", delimiter=",", names=True)
     radius = np.sqrt(table["sigma_x"] ** 2 + table["sigma_y"] ** 2 + table["sigma_z"] ** 2)
