@@ -137,6 +137,11 @@ def ensemble(count, amplitude=0.2, wavelength=8.0, settings=None):
     return {"cfd_error_rms_m_s": amplitude, "cfd_error_scale_m": wavelength, "summary": summary, "passages": rows}
 
 
+# each part of the consistency, so that a median near 0.954 is not read as consistency where
+# over- and under-confident parts average out
+CONSISTENCY_PARTS = ("within_2sigma_position", "within_2sigma_velocity", "within_2sigma_attitude", "nees_mean")
+
+
 def strike_ensemble(count, settings=None, profile=None, sensitivity_runs=0):
     """The passages that strike or scrape among releases 0 .. count - 1 of the field_data
     ``kaplan_strike`` scenario (annulus 2.2-3.4 m) and 0 .. count / 2 - 1 of ``kaplan_wall_scrape``
@@ -178,7 +183,7 @@ def strike_ensemble(count, settings=None, profile=None, sensitivity_runs=0):
             a = evaluate(rec, truth)["smoothed"]
             rows.append({"scenario": name, "release": index, "position_rmse_m": a["position_rmse_m"],
                          "attitude_rmse_deg": a["attitude_rmse_deg"], "within_2sigma_all": a["within_2sigma_all"],
-                         "diverged": rec.diagnostics.diverged})
+                         **{key: a[key] for key in CONSISTENCY_PARTS}, "diverged": rec.diagnostics.diverged})
             if sensitivity_runs:
                 from sensorfish.estimation.sensitivity import sensitivity
 
@@ -187,7 +192,7 @@ def strike_ensemble(count, settings=None, profile=None, sensitivity_runs=0):
                 rows[-1]["sensitivity"] = spread
                 rows[-1]["flagged"] = spread["flagged"]
     summary = {"passages": len(rows)}
-    for key in ("position_rmse_m", "attitude_rmse_deg", "within_2sigma_all"):
+    for key in ("position_rmse_m", "attitude_rmse_deg", "within_2sigma_all", *CONSISTENCY_PARTS):
         values = [r[key] for r in rows]
         summary[f"{key}_quartiles"] = [float(q) for q in np.percentile(values, [25, 50, 75])]
     summary["position_below_0.25_m"] = sum(r["position_rmse_m"] < 0.25 for r in rows)
