@@ -482,10 +482,9 @@ def reconstruct(recording, field, release, *, body=None, fluid=None, settings: F
         return dataclasses.replace(rec, diagnostics=dataclasses.replace(
             diagnostics, branch_spread={**record, "folded": False, "reason": str(error)}))
     summary = spread.summary()
-    record.update(folded=True, position_spread_median_m=summary["position_spread_median_m"],
-                  position_spread_max_m=summary["position_spread_max_m"],
-                  attitude_spread_median_deg=summary["attitude_spread_median_deg"],
-                  attitude_spread_max_deg=summary["attitude_spread_max_deg"])
+    spreads = ("position_spread_median_m", "position_spread_max_m", "attitude_spread_median_deg",
+               "attitude_spread_max_deg")
+    record.update(folded=True, **{key: summary[key] for key in spreads})
     return dataclasses.replace(rec, smoothed=with_spread(rec.smoothed, spread),
                                diagnostics=dataclasses.replace(diagnostics, branch_spread=record))
 

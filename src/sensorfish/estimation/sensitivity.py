@@ -39,23 +39,29 @@ FLAG_FRACTION = 0.1
 class Sensitivity:
     """Spread of the smoothed track over ``runs`` perturbed reconstructions (epochs of the nominal).
 
-    ``position_spread_m`` and ``attitude_spread_deg`` are, per epoch, the RMS over the runs of the
-    distance (m) and the rotation angle (deg) between a run's smoothed estimate and the nominal's;
-    ``position_sigma_m`` is the nominal's own 1-sigma radius, ``sqrt(trace(P_pos) / 3)``.
     ``spread_covariance9`` (N, 9, 9) is the mean over the runs of ``e e^T``, ``e`` a run's
     difference from the nominal in the layout of ``Track.covariance9`` (position, body velocity,
     body-axes attitude error, as :func:`sensorfish.estimation.metrics.consistency` takes the
     truth's difference): the second moment about the nominal, the estimate that is reported.
+    ``position_sigma_m`` is the nominal's own 1-sigma radius, ``sqrt(trace(P_pos) / 3)``.
     """
 
     runs: int
     relative_sd: float
     seed: int
     time_s: np.ndarray
-    position_spread_m: np.ndarray
-    attitude_spread_deg: np.ndarray
     position_sigma_m: np.ndarray
     spread_covariance9: np.ndarray
+
+    @property
+    def position_spread_m(self) -> np.ndarray:
+        """Per epoch, the RMS over the runs of the distance between a run's smoothed position and the nominal's (m)."""
+        return np.sqrt(np.einsum("nii->n", self.spread_covariance9[:, 0:3, 0:3]))
+
+    @property
+    def attitude_spread_deg(self) -> np.ndarray:
+        """Per epoch, the RMS over the runs of the rotation angle from the nominal's attitude (deg)."""
+        return np.degrees(np.sqrt(np.einsum("nii->n", self.spread_covariance9[:, 6:9, 6:9])))
 
     def summary(self) -> dict:
         """The figures a reader needs: medians and maxima of the spreads, and the fraction of
@@ -102,11 +108,8 @@ def sensitivity(nominal, rerun: Callable, runs: int, relative_sd: float = 0.01, 
                                      attitude_errors(reference.quaternion, track.quaternion)], axis=1)
         second_moment += difference[:, :, None] * difference[:, None, :]
     second_moment /= runs
-    diagonal = np.einsum("nii->ni", second_moment)
     sigma = np.sqrt(np.trace(reference.covariance9[:, 0:3, 0:3], axis1=1, axis2=2) / 3.0)
     return Sensitivity(runs=runs, relative_sd=relative_sd, seed=seed, time_s=reference.time_s.copy(),
-                       position_spread_m=np.sqrt(diagonal[:, 0:3].sum(axis=1)),
-                       attitude_spread_deg=np.degrees(np.sqrt(diagonal[:, 6:9].sum(axis=1))),
                        position_sigma_m=sigma, spread_covariance9=second_moment)
 
 
