@@ -143,8 +143,11 @@ def run_reconstruct(args) -> int:
         b = d.branch_spread
         print(f"{b['discrete_choices']} discrete choice(s) (strike hypotheses, re-alignments): re-run {b['runs']} times "
               f"with the tuning perturbed by {100 * b['relative_sd']:g} %, "
-              + (f"the track moves by {b['position_spread_median_m']:.3f} m and {b['attitude_spread_median_deg']:.2f} "
-                 "deg (medians), included in trajectory.csv's sigmas" if b["folded"] else f"not folded: {b['reason']}"))
+              + (("the nominal run is the likeliest" if b["chosen_run"] == 0 else
+                  f"re-run {b['chosen_run']} is the likeliest (log-likelihood +{b['log_likelihood_gain']:.1f}) and reported")
+                 + f"; the others move it by {b['position_spread_median_m']:.3f} m and "
+                 f"{b['attitude_spread_median_deg']:.2f} deg (medians), included in trajectory.csv's sigmas"
+                 if b["folded"] else f"not folded: {b['reason']}"))
     for item in d.divergence:
         print(f"warning: divergence {item['t_start']:.2f}-{item['t_end']:.2f} s: {item['reason']}")
     if spread is not None:

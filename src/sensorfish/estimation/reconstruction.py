@@ -35,7 +35,7 @@ from .attitude import rotate_body, rotation_vector_from_matrix, triad
 from .baselines import model_only, strapdown
 from .kalman import error_state_rts, innovation_log_likelihood
 from .saturation import clipped_axes, fill_clipped_rates, group_delay_s, lowpass_response, passes_whole, runs
-from .sensitivity import sensitivity, with_spread
+from .sensitivity import perturbed_runs, spread_about, with_spread
 from .metrics import inertial_velocity
 
 
@@ -456,9 +456,11 @@ def reconstruct(recording, field, release, *, body=None, fluid=None, settings: F
     re-alignment after lost attitude), one branch's covariance understates its uncertainty: a
     near tie goes the other way when the tuning moves by 0.2 % (benchmarks/RESULTS.md, round 15).
     It is then repeated ``settings.branch_runs`` times with the tuning perturbed
-    (:func:`sensorfish.estimation.sensitivity.sensitivity`) and the runs' second moment about it
-    is added to the smoothed track's covariance (``diagnostics.branch_spread``); the filtered
-    track keeps the filter's own.
+    (:func:`sensorfish.estimation.sensitivity.perturbed_runs`), the likeliest of the nominal and
+    its runs (the criterion of the scale choice) is reported, and the others' second moment about
+    it is added to its smoothed covariance (``diagnostics.branch_spread``: ``chosen_run``, 0 the
+    nominal, and its ``log_likelihood_gain``); its filtered track keeps the filter's own
+    covariance, and ``Reconstruction.settings`` are that run's.
     """
     settings = settings or FilterSettings()
     options = dict(body=body, fluid=fluid, release_time=release_time, recovery=recovery,
@@ -476,17 +478,38 @@ def reconstruct(recording, field, release, *, body=None, fluid=None, settings: F
 
     record = {"runs": rec.settings.branch_runs, "relative_sd": rec.settings.branch_sd, "seed": rec.settings.branch_seed,
               "discrete_choices": int(choices)}
+    members = [rec, *perturbed_runs(rec.settings, rerun, rec.settings.branch_runs, rec.settings.branch_sd,
+                                    rec.settings.branch_seed)]
+
+    # the likeliest innovations win, as they chose the model-error scale: each run is the passage
+    # under a tuning 1 % away with the branches its choices took; a diverged run is not chosen,
+    # and the nominal wins a tie
+    def score(index):
+        value = members[index].diagnostics.log_likelihood
+        return value if np.isfinite(value) and not members[index].diagnostics.diverged else -np.inf
+
+    chosen = max(range(len(members)), key=score)
     try:
-        spread = sensitivity(rec, rerun, rec.settings.branch_runs, rec.settings.branch_sd, rec.settings.branch_seed)
+        spread = spread_about(members[chosen].smoothed, [m.smoothed for i, m in enumerate(members) if i != chosen],
+                              rec.settings.branch_sd, rec.settings.branch_seed)
     except ValueError as error:  # a perturbed run stopped at another epoch (diverged): nothing to compare
         return dataclasses.replace(rec, diagnostics=dataclasses.replace(
             diagnostics, branch_spread={**record, "folded": False, "reason": str(error)}))
     summary = spread.summary()
     spreads = ("position_spread_median_m", "position_spread_max_m", "attitude_spread_median_deg",
                "attitude_spread_max_deg")
-    record.update(folded=True, **{key: summary[key] for key in spreads})
-    return dataclasses.replace(rec, smoothed=with_spread(rec.smoothed, spread),
-                               diagnostics=dataclasses.replace(diagnostics, branch_spread=record))
+    record.update(folded=True, chosen_run=int(chosen),
+                  log_likelihood_gain=float(members[chosen].diagnostics.log_likelihood - diagnostics.log_likelihood),
+                  **{key: summary[key] for key in spreads})
+    best = members[chosen]
+    if chosen:  # the run's own track and tuning; the nominal's baselines, scale choice and branch settings
+        best = dataclasses.replace(
+            best, strapdown=rec.strapdown, model_only=rec.model_only, model_only_status=rec.model_only_status,
+            settings=dataclasses.replace(best.settings, branch_runs=rec.settings.branch_runs,
+                                         branch_sd=rec.settings.branch_sd, branch_seed=rec.settings.branch_seed),
+            diagnostics=dataclasses.replace(best.diagnostics, model_error_selection=diagnostics.model_error_selection))
+    return dataclasses.replace(best, smoothed=with_spread(best.smoothed, spread),
+                               diagnostics=dataclasses.replace(best.diagnostics, branch_spread=record))
 
 
 def _chosen_reconstruction(recording, field, release, settings, baselines, options):

@@ -11,8 +11,9 @@ seeded explicitly, so the result is the same for the same seed) and each run's s
 compared with the nominal one epoch by epoch.
 
 :func:`with_spread` adds that spread to the smoothed covariance, so the reported uncertainty
-covers the branches as well as the one the nominal took: :func:`sensorfish.estimation.reconstruct`
-does so wherever it made such a choice (``FilterSettings.branch_runs``).
+covers the branches as well as the one reported: :func:`sensorfish.estimation.reconstruct` does so
+wherever it made such a choice (``FilterSettings.branch_runs``), and reports the likeliest of the
+nominal and its runs (:func:`perturbed_runs`) with the others' spread about it (:func:`spread_about`).
 """
 
 from __future__ import annotations
@@ -86,31 +87,42 @@ def perturbed_settings(settings, relative_sd: float, rng: np.random.Generator):
     return replace(settings, **{name: getattr(settings, name) * float(f) for name, f in zip(PERTURBED, factors)})
 
 
-def sensitivity(nominal, rerun: Callable, runs: int, relative_sd: float = 0.01, seed: int = 0) -> Sensitivity:
-    """Spread of ``rerun(settings)`` (a :class:`Reconstruction`) around ``nominal`` over ``runs`` draws.
+def perturbed_runs(settings, rerun: Callable, runs: int, relative_sd: float = 0.01, seed: int = 0) -> list:
+    """``rerun(s)`` (a :class:`Reconstruction`) for ``runs`` draws of ``s`` about ``settings``, in order.
 
-    ``rerun`` repeats the nominal's call with other settings (baselines are not needed; the runs
-    fold no spread of their own, ``branch_runs = 0``); the draws come from
-    ``numpy.random.default_rng(seed)`` in order, one run after the other.
+    The draws come from ``numpy.random.default_rng(seed)``, one run after the other; each run
+    folds no spread of its own (``branch_runs = 0``).
     """
     if runs < 1:
         raise ValueError(f"runs must be >= 1, got {runs}")
-    reference = nominal.smoothed
     rng = np.random.default_rng(seed)
+    return [rerun(replace(perturbed_settings(settings, relative_sd, rng), branch_runs=0)) for _ in range(runs)]
+
+
+def spread_about(reference, tracks, relative_sd: float, seed: int) -> Sensitivity:
+    """The second moment of ``tracks``' smoothed estimates about ``reference`` (``Track`` s at the same epochs)."""
     second_moment = np.zeros((reference.time_s.size, 9, 9))
-    for _ in range(runs):
-        settings = replace(perturbed_settings(nominal.settings, relative_sd, rng), branch_runs=0)
-        track = rerun(settings).smoothed
+    for track in tracks:
         if track.time_s.shape != reference.time_s.shape or not np.array_equal(track.time_s, reference.time_s):
             raise ValueError("a perturbed run's epochs differ from the nominal's (settings that change the epochs "
                              "are not perturbed)")
         difference = np.concatenate([track.position - reference.position, track.velocity_body - reference.velocity_body,
                                      attitude_errors(reference.quaternion, track.quaternion)], axis=1)
         second_moment += difference[:, :, None] * difference[:, None, :]
-    second_moment /= runs
+    second_moment /= len(tracks)
     sigma = np.sqrt(np.trace(reference.covariance9[:, 0:3, 0:3], axis1=1, axis2=2) / 3.0)
-    return Sensitivity(runs=runs, relative_sd=relative_sd, seed=seed, time_s=reference.time_s.copy(),
+    return Sensitivity(runs=len(tracks), relative_sd=relative_sd, seed=seed, time_s=reference.time_s.copy(),
                        position_sigma_m=sigma, spread_covariance9=second_moment)
+
+
+def sensitivity(nominal, rerun: Callable, runs: int, relative_sd: float = 0.01, seed: int = 0) -> Sensitivity:
+    """Spread of ``rerun(settings)`` (a :class:`Reconstruction`) around ``nominal`` over ``runs`` draws
+    (:func:`perturbed_runs` about ``nominal.settings``; :func:`spread_about` its smoothed track).
+
+    ``rerun`` repeats the nominal's call with other settings (baselines are not needed).
+    """
+    runs_made = perturbed_runs(nominal.settings, rerun, runs, relative_sd, seed)
+    return spread_about(nominal.smoothed, [run.smoothed for run in runs_made], relative_sd, seed)
 
 
 def with_spread(track, spread: Sensitivity):
