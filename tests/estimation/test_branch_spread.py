@@ -124,7 +124,7 @@ def test_a_run_that_cannot_be_compared_leaves_the_covariance_and_says_why(wall_s
     from sensorfish.estimation import reconstruction
 
     def stopped_early(*args, **kwargs):
-        raise ValueError("a perturbed run's epochs differ from the nominal's")
+        raise ValueError("a perturbed run's epochs differ from the reference run's")
 
     run, _, _, one_branch = wall_scrape
     monkeypatch.setattr(reconstruction, "spread_about", stopped_early)

@@ -104,8 +104,8 @@ def spread_about(reference, tracks, relative_sd: float, seed: int) -> Sensitivit
     second_moment = np.zeros((reference.time_s.size, 9, 9))
     for track in tracks:
         if track.time_s.shape != reference.time_s.shape or not np.array_equal(track.time_s, reference.time_s):
-            raise ValueError("a perturbed run's epochs differ from the nominal's (settings that change the epochs "
-                             "are not perturbed)")
+            raise ValueError("a perturbed run's epochs differ from the reference run's (settings that change the "
+                             "epochs are not perturbed)")
         difference = np.concatenate([track.position - reference.position, track.velocity_body - reference.velocity_body,
                                      attitude_errors(reference.quaternion, track.quaternion)], axis=1)
         second_moment += difference[:, :, None] * difference[:, None, :]
