@@ -305,8 +305,8 @@ def _position_rmse(rec, truth):
 def test_the_strike_impulse_from_the_contact_law_keeps_the_position(name, without, fraction):
     """The strike's unmeasured velocity change predicted by the tracker's contact law and chosen
     by the hypothesis test (reconstruction._StrikeImpulses) cuts the position error of the
-    impulse left to the process noise: 0.013 / 1.16 m against 7.99 / 3.02 m (round 19, the likeliest
-    branch run reported; 0.049 / 1.66 m in round 16, 0.06 / 1.04
+    impulse left to the process noise: 0.019 / 1.12 m against 7.99 / 3.02 m (round 19, the likeliest
+    of eight branch runs reported; 0.049 / 1.66 m in round 16, 0.06 / 1.04
     against 1.22 / 2.96 m in round 14, 0.365 / 2.93 m without it in round 9). The saturated
     passage's share moves with every model change (a single strike passage, benchmarks/RESULTS.md
     round 15), hence its looser fraction."""
@@ -321,7 +321,7 @@ def test_the_strike_impulse_from_the_contact_law_keeps_the_position(name, withou
 @pytest.mark.parametrize("name,bound", (
     ("kaplan_strike", 0.1),
     pytest.param("kaplan_strikes_saturated", 0.6, marks=pytest.mark.xfail(strict=True, reason=(
-        "issue 6: 1.16 m since the likeliest of the branch runs is reported (round 19), 1.66 m since the flow error adds "
+        "issue 6: 1.12 m since the likeliest of eight branch runs is reported (round 19), 1.66 m since the flow error adds "
         "(grad V) dV to the flow acceleration (round 16), 1.04 m since the magnetometer "
         "is read through its filter's delay (0.18 m in round 13, "
         "0.214 in round 10): the strike hypothesis chosen now ends its 0.2 s test 0.26 m off (the round 13 "
@@ -338,7 +338,7 @@ def test_the_strike_passage_keeps_its_position(name, bound):
 
 @pytest.mark.parametrize("name", ("kaplan_strike",
                                   pytest.param("kaplan_strikes_saturated", marks=pytest.mark.xfail(
-    strict=True, reason="issue 6: 8.5 deg rms since the likeliest of the branch runs is reported (round 19); 15.0 since the flow "
+    strict=True, reason="issue 6: 11.4 deg rms since the likeliest of eight branch runs is reported (round 19); 15.0 since the flow "
     "error adds (grad V) dV to the flow acceleration (round 16; 3.2 in "
     "round 15, 8.6 in round 14, 15.9 in round 11): a single strike passage, which moves by several times with any "
     "model change; over the 37 and 54 strike passages of the bench that change moved the attitude by 1.07 "
@@ -352,8 +352,8 @@ def test_the_long_axis_is_held_through_the_spin(name):
     re-alignment is measured during the spin, 0.9 and 15.9 since the roll is read about the magnetometer's
     hard iron; 4.5 and 3.2 since the magnetometer's scale factors are estimated, round 15; 4.3 and 15.0 since the
     flow error adds (grad V) dV to the flow acceleration, round 16; 0.8 and 15.0 since the model error is chosen by
-    the likelihood, round 17: a quarter on kaplan_strike; 1.0 and 8.5 since the likeliest branch run is
-    reported, round 19); 4.6 and 4.7 without them (and without the tumble
+    the likelihood, round 17: a quarter on kaplan_strike; 0.8 and 11.4 since the likeliest of eight branch runs
+    is reported, round 19); 4.6 and 4.7 without them (and without the tumble
     read through the gyro's filter, saturation.py)."""
     rec, truth, _ = _strike_passage(name)
     # one update an epoch through most of the spin's ~100 epochs, counted in its own one-degree group

@@ -144,9 +144,10 @@ class FilterSettings:
     realignment_sd: float = 0.15  # rad, 1-sigma of a measured turn
     # where the reconstruction made a discrete choice (a strike's impulse hypothesis, a
     # re-alignment), it is repeated branch_runs times with the tuning perturbed by branch_sd
-    # (relative, seeded by branch_seed) and the spread is added to the smoothed covariance
-    # (sensitivity.py; 0: not done)
-    branch_runs: int = 4
+    # (relative, seeded by branch_seed), the likeliest run is reported and the others' spread
+    # added to its smoothed covariance (sensitivity.py; 0: not done; eight find likelier
+    # branches than four, benchmarks/RESULTS.md round 19)
+    branch_runs: int = 8
     branch_sd: float = 0.01
     branch_seed: int = 0
 
