@@ -152,11 +152,13 @@ class FilterSettings:
     branch_seed: int = 0
 
     def __post_init__(self):
-        for name in ("epoch_samples", "jacobian_samples", "magnetometer_every", "realignment_window_epochs",
-                     "realignment_min_epochs"):
+        for name, least in (("epoch_samples", 1), ("jacobian_samples", 1), ("magnetometer_every", 1),
+                            ("realignment_window_epochs", 1), ("realignment_min_epochs", 1), ("branch_runs", 0),
+                            ("branch_seed", 0)):
             value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
-                raise InputError(f"filter setting {name} must be a positive integer, got {value!r}")
+            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < least:
+                kind = "positive" if least else "non-negative"
+                raise InputError(f"filter setting {name} must be a {kind} integer, got {value!r}")
         if self.epoch_samples % self.jacobian_samples:
             raise InputError(f"filter setting epoch_samples ({self.epoch_samples}) must be a multiple of "
                              f"jacobian_samples ({self.jacobian_samples})")
@@ -168,7 +170,8 @@ class FilterSettings:
         for name in ("model_error_selection_s", "model_error_accel_sd", "model_error_time_s", "flow_error_sd",
                      "flow_error_time_s", "impact_accel_sd", "realignment_sd", "initial_velocity_sd",
                      "initial_attitude_sd", "accel_bias_sd", "gyro_bias_sd", "pressure_bias_sd",
-                     "magnetometer_bias_sd", "pressure_model_sd", "divergence_window_s", "divergence_speed_m_s"):
+                     "magnetometer_bias_sd", "pressure_model_sd", "divergence_window_s", "divergence_speed_m_s",
+                     "branch_sd"):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
                 raise InputError(f"filter setting {name} must be a positive number, got {value!r}")
@@ -180,12 +183,6 @@ class FilterSettings:
                 raise InputError(f"filter setting {name} must be a non-negative number, got {value!r}")
         if not (isinstance(self.contact_restitution, (int, float)) and 0.0 <= self.contact_restitution <= 1.0):
             raise InputError(f"filter setting contact_restitution must be in [0, 1], got {self.contact_restitution!r}")
-        for name in ("branch_runs", "branch_seed"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 0:
-                raise InputError(f"filter setting {name} must be a non-negative integer, got {value!r}")
-        if not (isinstance(self.branch_sd, (int, float)) and math.isfinite(self.branch_sd) and self.branch_sd > 0):
-            raise InputError(f"filter setting branch_sd must be a positive number, got {self.branch_sd!r}")
         if not 0.0 < self.gate_probability <= 1.0:
             raise InputError(f"filter setting gate_probability must be in (0, 1], got {self.gate_probability}")
 

@@ -38,13 +38,14 @@ FLAG_FRACTION = 0.1
 
 @dataclass(frozen=True)
 class Sensitivity:
-    """Spread of the smoothed track over ``runs`` perturbed reconstructions (epochs of the nominal).
+    """Spread of ``runs`` perturbed reconstructions' smoothed tracks about a reference track (its epochs):
+    the nominal for :func:`sensitivity`, the reported run in ``reconstruct``.
 
     ``spread_covariance9`` (N, 9, 9) is the mean over the runs of ``e e^T``, ``e`` a run's
-    difference from the nominal in the layout of ``Track.covariance9`` (position, body velocity,
+    difference from the reference in the layout of ``Track.covariance9`` (position, body velocity,
     body-axes attitude error, as :func:`sensorfish.estimation.metrics.consistency` takes the
-    truth's difference): the second moment about the nominal, the estimate that is reported.
-    ``position_sigma_m`` is the nominal's own 1-sigma radius, ``sqrt(trace(P_pos) / 3)``.
+    truth's difference): the second moment about the estimate that is reported.
+    ``position_sigma_m`` is the reference's own 1-sigma radius, ``sqrt(trace(P_pos) / 3)``.
     """
 
     runs: int
@@ -56,12 +57,12 @@ class Sensitivity:
 
     @property
     def position_spread_m(self) -> np.ndarray:
-        """Per epoch, the RMS over the runs of the distance between a run's smoothed position and the nominal's (m)."""
+        """Per epoch, the RMS over the runs of the distance between a run's smoothed position and the reference's (m)."""
         return np.sqrt(np.einsum("nii->n", self.spread_covariance9[:, 0:3, 0:3]))
 
     @property
     def attitude_spread_deg(self) -> np.ndarray:
-        """Per epoch, the RMS over the runs of the rotation angle from the nominal's attitude (deg)."""
+        """Per epoch, the RMS over the runs of the rotation angle from the reference's attitude (deg)."""
         return np.degrees(np.sqrt(np.einsum("nii->n", self.spread_covariance9[:, 6:9, 6:9])))
 
     def summary(self) -> dict:
