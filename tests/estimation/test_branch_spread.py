@@ -25,6 +25,8 @@ from sensorfish.fields.native import load_field
 from sensorfish.sensors.recording import read_recording
 
 REPO = Path(__file__).resolve().parents[2]
+# the branches under one model of the contact law's error (test_strike_impulse_error.py has the choice)
+ONE = dict(strike_impulse_errors=("independent",))
 
 
 def _passage(name):
@@ -45,7 +47,7 @@ def _passage(name):
 def wall_scrape():
     run, truth = _passage("kaplan_wall_scrape")
     # four runs, among which the nominal is the likeliest (with the default eight, run 5 is)
-    return run, truth, run(FilterSettings(branch_runs=4)), run(FilterSettings(branch_runs=0))
+    return run, truth, run(FilterSettings(branch_runs=4, **ONE)), run(FilterSettings(branch_runs=0, **ONE))
 
 
 def test_the_fold_adds_the_runs_second_moment_and_leaves_the_estimate(wall_scrape):
@@ -54,7 +56,7 @@ def test_the_fold_adds_the_runs_second_moment_and_leaves_the_estimate(wall_scrap
     assert record["folded"] and record["runs"] == 4 and record["discrete_choices"] >= 1
     assert record["chosen_run"] == 0 and record["log_likelihood_gain"] == 0.0  # the nominal is the likeliest
     assert folded.settings == FilterSettings(model_error_scales=(1.0,), model_error_accel_sd=1.0, flow_error_sd=0.05,
-                                             branch_runs=4)
+                                             branch_runs=4, **ONE)
     assert one_branch.diagnostics.branch_spread is None
     for name in ("position", "quaternion", "velocity_body"):
         np.testing.assert_array_equal(getattr(folded.smoothed, name), getattr(one_branch.smoothed, name))
@@ -110,9 +112,11 @@ def test_the_cli_reports_the_spread_it_folded(tmp_path, capsys):
                  "--field-time-offset", "-1.0", "--sensitivity", "3", "--out", str(out)])
     assert code == 0
     record = json.loads((out / "diagnostics.json").read_text())["branch_spread"]
-    assert record["folded"] and record["runs"] == 8 and record["chosen_run"] == 5
+    assert record["folded"] and record["runs"] == 8 and record["chosen_run"] == 3
     printed = capsys.readouterr().out
-    assert "re-run 8 times" in printed and "re-run 5 is the likeliest" in printed
+    assert "re-run 8 times" in printed and "re-run 3 is the likeliest" in printed
+    # under the episode model of the contact law's error, the likelier of the two (+8.3)
+    assert "the contact law's error taken as episode" in printed
     assert "included in trajectory.csv's sigmas" in printed
     # --sensitivity's runs still move it beyond its sigma (82 % of epochs): said as tuning, not as hidden spread
     assert "turns on its tuning" in printed and "understates" not in printed
@@ -130,7 +134,7 @@ def test_a_run_that_cannot_be_compared_leaves_the_covariance_and_says_why(wall_s
 
     run, _, _, one_branch = wall_scrape
     monkeypatch.setattr(reconstruction, "spread_about", stopped_early)
-    rec = run(FilterSettings(branch_runs=4))
+    rec = run(FilterSettings(branch_runs=4, **ONE))
     record = rec.diagnostics.branch_spread
     assert record["folded"] is False and "epochs differ" in record["reason"]
     np.testing.assert_array_equal(rec.smoothed.covariance9, one_branch.smoothed.covariance9)
@@ -142,8 +146,8 @@ def test_the_likeliest_run_is_reported_with_the_others_spread_about_it():
     fold their spread about it, and the truth is nearer (measured 1.66 -> 1.12 m, 13.5 -> 10.6 deg;
     inside 2 sigma 0.81 -> 0.84)."""
     run, truth = _passage("kaplan_strikes_saturated")
-    rec = run(FilterSettings())
-    nominal = run(FilterSettings(branch_runs=0, model_error_scales=(1.0,)))
+    rec = run(FilterSettings(**ONE))
+    nominal = run(FilterSettings(branch_runs=0, model_error_scales=(1.0,), **ONE))
     record = rec.diagnostics.branch_spread
     runs = perturbed_runs(nominal.settings, run, 8, 0.01, 0)  # the same draws by hand
     members = [nominal, *runs]

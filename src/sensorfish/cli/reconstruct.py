@@ -148,6 +148,11 @@ def run_reconstruct(args) -> int:
                  + f"; the others move it by {b['position_spread_median_m']:.3f} m and "
                  f"{b['attitude_spread_median_deg']:.2f} deg (medians), included in trajectory.csv's sigmas"
                  if b["folded"] else f"not folded: {b['reason']}"))
+    if d.strike_impulse_error is not None:
+        tried = ", ".join(f"{c['error']} {c['log_likelihood']:.1f}" + (" (diverged)" if c["diverged"] else "")
+                          for c in d.strike_impulse_error["candidates"])
+        print(f"strike impulses: the contact law's error taken as {d.strike_impulse_error['chosen']}, "
+              f"the likelier (log-likelihoods: {tried})")
     for item in d.divergence:
         print(f"warning: divergence {item['t_start']:.2f}-{item['t_end']:.2f} s: {item['reason']}")
     if spread is not None:

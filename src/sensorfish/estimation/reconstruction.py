@@ -48,6 +48,10 @@ class PositionFix:
     sigma_m: float
 
 
+# how the contact law's error adds up over an impact episode (impulse_variance)
+STRIKE_IMPULSE_ERRORS = ("independent", "episode")
+
+
 @dataclass(frozen=True)
 class FilterSettings:
     """Tuning of the model-aided filter (SI units; ``None`` = from the recording or the device profile).
@@ -133,6 +137,11 @@ class FilterSettings:
     contact_restitution: float = 0.5  # the tracker's defaults ([contact] table)
     contact_friction: float = 0.3
     strike_impulse_sd: float = 0.3  # 1-sigma per axis, as a fraction of the predicted velocity change
+    # how the law's error adds up over an episode's contacts: "independent" per sample, or one
+    # error for the "episode" (its start state's), so that a scrape's many small impulses err
+    # together; with both, the passage is reconstructed under each and the likelier reported
+    # (reconstruct; benchmarks/RESULTS.md round 20)
+    strike_impulse_errors: tuple = ("independent", "episode")
     # s after an impact over which the impulse hypotheses are compared: twice the ~0.1 s in which
     # drag relaxes a strike's velocity change, so the position offset it leaves shows (round 12)
     strike_test_s: float = 0.2
@@ -181,6 +190,11 @@ class FilterSettings:
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
                 raise InputError(f"filter setting {name} must be a non-negative number, got {value!r}")
+        errors = self.strike_impulse_errors
+        if (not isinstance(errors, tuple) or not errors or len(set(errors)) != len(errors)
+                or not all(e in STRIKE_IMPULSE_ERRORS for e in errors)):
+            raise InputError(f"filter setting strike_impulse_errors must be a non-empty tuple of distinct names "
+                             f"from {STRIKE_IMPULSE_ERRORS}, got {errors!r}")
         if not (isinstance(self.contact_restitution, (int, float)) and 0.0 <= self.contact_restitution <= 1.0):
             raise InputError(f"filter setting contact_restitution must be in [0, 1], got {self.contact_restitution!r}")
         if not 0.0 < self.gate_probability <= 1.0:
@@ -227,6 +241,7 @@ class Diagnostics:
     log_likelihood: float = float("nan")  # of the forward pass's innovations (_log_likelihood)
     model_error_selection: dict | None = None  # the model-error scales tried (reconstruct)
     branch_spread: dict | None = None  # the perturbed runs' spread folded into the smoothed covariance (reconstruct)
+    strike_impulse_error: dict | None = None  # the contact law's error models tried (reconstruct)
 
     @property
     def diverged(self) -> bool:
@@ -241,6 +256,7 @@ class Diagnostics:
             "realignments": self.realignments, "still_gyro_bias": self.still_gyro_bias,
             "strike_impulses": self.strike_impulses, "log_likelihood": self.log_likelihood,
             "model_error_selection": self.model_error_selection, "branch_spread": self.branch_spread,
+            "strike_impulse_error": self.strike_impulse_error,
         }
 
 
@@ -459,12 +475,48 @@ def reconstruct(recording, field, release, *, body=None, fluid=None, settings: F
     it is added to its smoothed covariance (``diagnostics.branch_spread``: ``chosen_run``, 0 the
     nominal, and its ``log_likelihood_gain``); its filtered track keeps the filter's own
     covariance, and ``Reconstruction.settings`` are that run's.
+
+    Where a strike's impulse was predicted (:class:`_StrikeImpulses`) and
+    ``settings.strike_impulse_errors`` has more than one entry, all of the above is done under each
+    model of the contact law's error (:func:`impulse_variance`) and the likelier reported, by the
+    same criterion (``diagnostics.strike_impulse_error``; the first entry wins a tie).
     """
     settings = settings or FilterSettings()
     options = dict(body=body, fluid=fluid, release_time=release_time, recovery=recovery,
                    release_sigma_m=release_sigma_m, release_velocity=release_velocity,
                    release_velocity_sigma_m_s=release_velocity_sigma_m_s, waypoints=waypoints, impacts=impacts,
                    field_time_offset=field_time_offset, initial_quaternion=initial_quaternion)
+    errors = settings.strike_impulse_errors
+
+    def under(error, with_baselines):
+        return _branched_reconstruction(recording, field, release,
+                                        dataclasses.replace(settings, strike_impulse_errors=(error,)),
+                                        with_baselines, options)
+
+    rec = under(errors[0], baselines)
+    if len(errors) == 1 or not any(record["candidates"] > 0 for record in rec.diagnostics.strike_impulses):
+        return rec
+    members = [rec, *(under(error, False) for error in errors[1:])]
+    chosen = max(range(len(members)), key=lambda index: _score(members[index]))
+    record = {"chosen": errors[chosen], "candidates": [
+        {"error": error, "log_likelihood": member.diagnostics.log_likelihood,
+         "diverged": member.diagnostics.diverged} for error, member in zip(errors, members)]}
+    best = members[chosen]
+    if chosen:  # the baselines do not depend on the law's error: the first run's
+        best = dataclasses.replace(best, strapdown=rec.strapdown, model_only=rec.model_only,
+                                   model_only_status=rec.model_only_status)
+    return dataclasses.replace(best, diagnostics=dataclasses.replace(best.diagnostics, strike_impulse_error=record))
+
+
+def _score(rec) -> float:
+    """The log-likelihood by which runs are chosen; a run that diverged is never chosen."""
+    value = rec.diagnostics.log_likelihood
+    return value if np.isfinite(value) and not rec.diagnostics.diverged else -np.inf
+
+
+def _branched_reconstruction(recording, field, release, settings, baselines, options):
+    """:func:`reconstruct` under one model of the contact law's error: the model-error scale
+    chosen, then the likeliest branch with the others' spread folded in."""
     rec = _chosen_reconstruction(recording, field, release, settings, baselines, options)
     diagnostics = rec.diagnostics
     choices = sum(record["candidates"] > 0 for record in diagnostics.strike_impulses) + len(diagnostics.realignments)
@@ -482,11 +534,7 @@ def reconstruct(recording, field, release, *, body=None, fluid=None, settings: F
     # the likeliest innovations win, as they chose the model-error scale: each run is the passage
     # under a tuning 1 % away with the branches its choices took; a diverged run is not chosen,
     # and the nominal wins a tie
-    def score(index):
-        value = members[index].diagnostics.log_likelihood
-        return value if np.isfinite(value) and not members[index].diagnostics.diverged else -np.inf
-
-    chosen = max(range(len(members)), key=score)
+    chosen = max(range(len(members)), key=lambda index: _score(members[index]))
     try:
         spread = spread_about(members[chosen].smoothed, [m.smoothed for i, m in enumerate(members) if i != chosen],
                               rec.settings.branch_sd, rec.settings.branch_seed)
@@ -842,6 +890,25 @@ def _reconstruct_at(recording, field, release, *, body=None, fluid=None, setting
                           model_only_status=mo_status, diagnostics=diagnostics, settings=settings), whole
 
 
+def impulse_variance(changes, sd: float, error: str) -> np.ndarray:
+    """Velocity variance (m^2/s^2, per axis) added at each sample of an impact episode for the
+    uncertainty of the contact law's velocity changes ``changes`` (samples x 3, inertial).
+
+    ``"independent"``: each sample's change is off by ``sd`` times its size, independently, so the
+    episode's total variance is ``sd^2 sum |dv_i|^2``. ``"episode"``: the law errs once for the
+    whole episode (from the state it starts at, known to centimetres, where which face of a blade
+    meets the body turns on millimetres), so the errors of a scrape's many small impulses add up:
+    the increments ``sd^2 (C_i^2 - C_(i-1)^2)``, ``C_i = sum_(j<=i) |dv_j|``, reach
+    ``sd^2 (sum |dv_i|)^2``. A single blow (one sample) gets the same from both.
+    """
+    size = np.linalg.norm(np.asarray(changes, dtype=float), axis=1)
+    if error == "independent":
+        return (sd * size) ** 2
+    if error == "episode":
+        return sd**2 * np.diff(np.cumsum(size) ** 2, prepend=0.0)
+    raise ValueError(f"unknown strike impulse error {error!r}; expected one of {STRIKE_IMPULSE_ERRORS}")
+
+
 class _StrikeImpulses:
     """The velocity changes of each detected impact episode, predicted from the filter's state before it.
 
@@ -933,7 +1000,8 @@ class _StrikeImpulses:
             return
         # the same added variance for every hypothesis: the first candidate's (the law from the post
         # itself where that found a contact)
-        variance = (self.settings.strike_impulse_sd * np.linalg.norm(candidates[0][1], axis=1)) ** 2
+        variance = impulse_variance(candidates[0][1], self.settings.strike_impulse_sd,
+                                    self.settings.strike_impulse_errors[0])
         n = int(np.searchsorted(self.epoch_time, t_end + self.settings.strike_test_s)) - k_pre
         n = max(1, min(n, self.epoch_time.shape[0] - 1 - k_pre))
         self.var_out[i0:i1] += variance

@@ -1,0 +1,92 @@
+"""How the contact law's error adds up over an impact episode, and the choice between the two models.
+
+A strike's velocity change is predicted by the contact law from the filter's state (centimetres
+off where which face of a blade meets the body turns on millimetres). Either each sample's change
+errs on its own, or the episode errs as a whole, so that a scrape's many small impulses err
+together; ``reconstruct`` runs the passage under both and reports the likelier (round 20 of
+benchmarks/RESULTS.md: over the 37 strike passages position 0.95 and attitude 0.92 paired, over
+the 54 held out 0.92 and 0.93).
+"""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from sensorfish.errors import InputError
+from sensorfish.estimation import FilterSettings, read_truth_csv, reconstruct
+from sensorfish.estimation.output import evaluate
+from sensorfish.estimation.reconstruction import impulse_variance
+from sensorfish.events.detect import detect_events
+from sensorfish.fields.native import load_field
+from sensorfish.sensors.recording import read_recording
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+def test_a_single_blow_gets_the_same_variance_from_both_models():
+    changes = np.zeros((5, 3))
+    changes[2] = (3.0, -4.0, 0.0)  # 5 m/s in one sample
+    for error in ("independent", "episode"):
+        np.testing.assert_allclose(impulse_variance(changes, 0.3, error), [0, 0, 0.3**2 * 25.0, 0, 0], atol=1e-15)
+
+
+def test_a_scrape_of_equal_impulses_errs_n_times_more_as_one_episode():
+    n, size, sd = 40, 0.5, 0.3
+    changes = np.tile([size, 0.0, 0.0], (n, 1))
+    independent, episode = impulse_variance(changes, sd, "independent"), impulse_variance(changes, sd, "episode")
+    assert independent.sum() == pytest.approx(sd**2 * n * size**2, rel=1e-12)
+    assert episode.sum() == pytest.approx((sd * n * size) ** 2, rel=1e-12)  # the coherent sum's variance
+    assert np.all(episode >= 0.0) and np.all(np.diff(episode) > 0.0)  # grows as the impulses add up
+
+
+def test_an_unknown_model_is_refused():
+    with pytest.raises(ValueError, match="unknown strike impulse error"):
+        impulse_variance(np.ones((2, 3)), 0.3, "sum")
+
+
+@pytest.mark.parametrize("value", [(), ("sample",), ("episode", "episode"), "episode"])
+def test_bad_error_models_name_the_setting(value):
+    with pytest.raises(InputError, match="strike_impulse_errors"):
+        FilterSettings(strike_impulse_errors=value)
+
+
+def _runner(name):
+    recording = read_recording(REPO / "field_data" / name / "recording.h5")
+    truth = read_truth_csv(REPO / "field_data" / name / "truth.csv")
+    field = load_field(REPO / "cfd_fields" / "kaplan.h5").to_flow_field()
+    release = truth.position[np.searchsorted(truth.time_s, 1.0)]
+    impacts = [(e.t_start, e.t_end) for e in detect_events(recording) if e.kind in ("strike", "scrape")]
+
+    def run(**settings):
+        return reconstruct(recording, field, release, release_time=1.0, field_time_offset=-1.0, impacts=impacts,
+                           settings=FilterSettings(**settings), baselines=False)
+
+    return run, truth
+
+
+def test_the_likelier_model_is_reported_as_it_ran():
+    """``kaplan_wall_scrape`` (a wall scrape at release, blade strikes at the runner): the episode
+    model's innovations are the likelier (by 8.3) and its reconstruction is reported unchanged;
+    measured: attitude 2.77 -> 2.03 deg, position 0.563 -> 0.543 m, inside 2 sigma 0.911 -> 0.935."""
+    run, truth = _runner("kaplan_wall_scrape")
+    chosen = run()
+    each = {error: run(strike_impulse_errors=(error,)) for error in ("independent", "episode")}
+    record = chosen.diagnostics.strike_impulse_error
+    likelihoods = {c["error"]: c["log_likelihood"] for c in record["candidates"]}
+    assert likelihoods == {error: rec.diagnostics.log_likelihood for error, rec in each.items()}
+    assert record["chosen"] == "episode" and likelihoods["episode"] > likelihoods["independent"]
+    for name in ("position", "quaternion", "velocity_body", "covariance9"):
+        np.testing.assert_array_equal(getattr(chosen.smoothed, name), getattr(each["episode"].smoothed, name))
+    assert chosen.settings == each["episode"].settings  # the run's own: ("episode",)
+    assert each["episode"].diagnostics.strike_impulse_error is None  # one model: no choice
+    before, after = (evaluate(each["independent"], truth)["smoothed"], evaluate(chosen, truth)["smoothed"])
+    assert after["attitude_rmse_deg"] < 0.8 * before["attitude_rmse_deg"]
+    assert after["position_rmse_m"] < before["position_rmse_m"]
+
+
+def test_a_passage_without_a_strike_is_run_once():
+    run, _ = _runner("kaplan_clean")
+    rec = run()
+    assert rec.diagnostics.strike_impulse_error is None and not rec.diagnostics.strike_impulses
+    np.testing.assert_array_equal(rec.smoothed.position, run(strike_impulse_errors=("independent",)).smoothed.position)
