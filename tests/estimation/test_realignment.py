@@ -309,8 +309,9 @@ def test_the_strike_impulse_from_the_contact_law_keeps_the_position(name, withou
     of eight branch runs reported; 0.049 / 1.66 m in round 16, 0.06 / 1.04
     against 1.22 / 2.96 m in round 14, 0.365 / 2.93 m without it in round 9). The saturated
     passage's share moves with every model change (a single strike passage, benchmarks/RESULTS.md
-    round 15), hence its looser fraction."""
-    rec, truth, _ = _strike_passage(name)
+    round 15), hence its looser fraction. Under the per-sample model of the law's error: the
+    episode model, the likelier on ``kaplan_strikes_saturated`` (round 20), applies none there."""
+    rec, truth, _ = _strike_passage(name, strike_impulse_errors=("independent",))
     assert any(p["applied"] for p in rec.diagnostics.strike_impulses)
     plain, _, _ = _strike_passage(name, strike_impulses=False)
     assert not plain.diagnostics.strike_impulses
@@ -321,7 +322,9 @@ def test_the_strike_impulse_from_the_contact_law_keeps_the_position(name, withou
 @pytest.mark.parametrize("name,bound", (
     ("kaplan_strike", 0.1),
     pytest.param("kaplan_strikes_saturated", 0.6, marks=pytest.mark.xfail(strict=True, reason=(
-        "issue 6: 1.12 m since the likeliest of eight branch runs is reported (round 19), 1.66 m since the flow error adds "
+        "issue 6: 1.68 m since the likelier of two models of the contact law's error is reported (round 20: "
+        "the episode model, likelier by 20, where the per-sample one gave 1.12 m), "
+        "1.12 m since the likeliest of eight branch runs is reported (round 19), 1.66 m since the flow error adds "
         "(grad V) dV to the flow acceleration (round 16), 1.04 m since the magnetometer "
         "is read through its filter's delay (0.18 m in round 13, "
         "0.214 in round 10): the strike hypothesis chosen now ends its 0.2 s test 0.26 m off (the round 13 "
@@ -338,7 +341,9 @@ def test_the_strike_passage_keeps_its_position(name, bound):
 
 @pytest.mark.parametrize("name", ("kaplan_strike",
                                   pytest.param("kaplan_strikes_saturated", marks=pytest.mark.xfail(
-    strict=True, reason="issue 6: 11.4 deg rms since the likeliest of eight branch runs is reported (round 19); 15.0 since the flow "
+    strict=True, reason="issue 6: 25.9 deg rms since the likelier of two models of the contact law's error is reported "
+    "(round 20: the episode model; 11.4 under the per-sample one); 11.4 since the likeliest of eight branch runs is "
+    "reported (round 19); 15.0 since the flow "
     "error adds (grad V) dV to the flow acceleration (round 16; 3.2 in "
     "round 15, 8.6 in round 14, 15.9 in round 11): a single strike passage, which moves by several times with any "
     "model change; over the 37 and 54 strike passages of the bench that change moved the attitude by 1.07 "
