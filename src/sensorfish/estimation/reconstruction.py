@@ -929,9 +929,10 @@ class _StrikeImpulses:
     distinct result, and none, is run through the filter over the episode and ``strike_test_s``
     after it; the one whose innovations are smallest (sum of NIS, each capped; a specific force
     or pressure another hypothesis compared and this one could not counts as capped) is kept.
-    All run with the same added variance, ``strike_impulse_sd`` times each sample's change of
-    the law from the post, squared, per axis, so the filter's covariance is the same for each
-    and their NIS compare; the impact's inflated process noise stays.
+    All run with the same added variance, that of the law's changes from the post under the
+    run's model of its error (:func:`impulse_variance`, ``strike_impulse_errors[0]``), so the
+    filter's covariance is the same for each and their NIS compare; the impact's inflated process
+    noise stays.
     """
 
     search_step_s = 2.5e-5  # a 40 m/s blade moves 1 mm in a step
