@@ -1244,14 +1244,15 @@ diagnosis):
   the spin axis's readings through the spin, the re-alignment measured during the spin where
   that is better known, the spin-up bridged, the roll through the spin read about the
   magnetometer's hard iron, the transverse pair compared through its filter and the spin-up
-  deconvolved: 2.2-10.6 deg on the bundled ones, was 22-134 deg; median 2.7 deg over 37 strike
-  passages, `bench_reconstruct.py --strikes 60`, and 4.1 deg over 54 held out, against 3 deg
-  (round 19, the likeliest of eight branch runs reported): the turn about the Earth's field rests on the axial accelerometer against gravity's 3.7
+  deconvolved: 2.0-23 deg on the bundled ones, was 22-134 deg; median 2.4 deg over 37 strike
+  passages, `bench_reconstruct.py --strikes 60`, and 3.8 deg over 54 held out, against 3 deg
+  (round 20, the likeliest of eight branch runs and of two models of the contact law's error
+  reported): the turn about the Earth's field rests on the axial accelerometer against gravity's 3.7
   m/s^2 normal to it, or on the velocity change over a window in the spin, rounds 10-13), and the velocity
   change lost in the clipped accelerometer samples is now predicted from the tracker's contact law
   and chosen by a hypothesis test on the filter's innovations (round 9), but the position still
-  misses 0.25 m on about 40 % of the strike passages (0.02-1.12 m on the bundled ones; median 0.17 m
-  over the 37 and 0.22 m over 54 held-out passages, round 19; 0.18 / 0.25 m in round 13, was 0.50 /
+  misses 0.25 m on about 40 % of the strike passages (0.02-1.68 m on the bundled ones; median 0.16 m
+  over the 37 and 0.21 m over 54 held-out passages, round 20; 0.18 / 0.25 m in round 13, was 0.50 /
   0.60 m; passages with near-equal strike hypotheses shuffle between rounds).
 * **Event detection on the synthetic deployments** (`RESULTS.md`, `score_field_data.py`): the
   precision/recall and timing targets are met (strike, scrape, shear, nadir 1.00/1.00; strike peak
