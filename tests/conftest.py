@@ -16,3 +16,31 @@ def reference_csv(name):
     if not path.exists():
         pytest.fail(f"reference table {path} is missing: shared/ must sit beside the repository")
     return pd.read_csv(path, comment="#")
+
+
+@pytest.fixture(scope="session")
+def field_data_passage():
+    """``field_data_passage(name)`` -> ``(run, truth)``: ``run(settings)`` reconstructs the bundled
+    Kaplan deployment ``name`` as the CLI does (released 1.0 s in, after the pipe hold, at the
+    truth's position there; impacts from event detection; no baselines)."""
+    import numpy as np
+
+    from sensorfish.estimation import read_truth_csv, reconstruct
+    from sensorfish.events.detect import detect_events
+    from sensorfish.fields.native import load_field
+    from sensorfish.sensors.recording import read_recording
+
+    def make(name):
+        recording = read_recording(REPO / "field_data" / name / "recording.h5")
+        truth = read_truth_csv(REPO / "field_data" / name / "truth.csv")
+        field = load_field(REPO / "cfd_fields" / "kaplan.h5").to_flow_field()
+        release = truth.position[np.searchsorted(truth.time_s, 1.0)]
+        impacts = [(e.t_start, e.t_end) for e in detect_events(recording) if e.kind in ("strike", "scrape")]
+
+        def run(settings):
+            return reconstruct(recording, field, release, release_time=1.0, field_time_offset=-1.0, impacts=impacts,
+                               settings=settings, baselines=False)
+
+        return run, truth
+
+    return make

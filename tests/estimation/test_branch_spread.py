@@ -17,35 +17,18 @@ import pytest
 
 from sensorfish.cli.main import main
 from sensorfish.errors import InputError
-from sensorfish.estimation import FilterSettings, read_truth_csv, reconstruct
+from sensorfish.estimation import FilterSettings, read_truth_csv
 from sensorfish.estimation.output import evaluate
 from sensorfish.estimation.sensitivity import perturbed_runs, sensitivity, spread_about, with_spread
-from sensorfish.events.detect import detect_events
-from sensorfish.fields.native import load_field
-from sensorfish.sensors.recording import read_recording
 
 REPO = Path(__file__).resolve().parents[2]
 # the branches under one model of the contact law's error (test_strike_impulse_error.py has the choice)
 ONE = dict(strike_impulse_errors=("independent",))
 
 
-def _passage(name):
-    recording = read_recording(REPO / "field_data" / name / "recording.h5")
-    truth = read_truth_csv(REPO / "field_data" / name / "truth.csv")
-    field = load_field(REPO / "cfd_fields" / "kaplan.h5").to_flow_field()
-    release = truth.position[np.searchsorted(truth.time_s, 1.0)]
-    impacts = [(e.t_start, e.t_end) for e in detect_events(recording) if e.kind in ("strike", "scrape")]
-
-    def run(settings):
-        return reconstruct(recording, field, release, release_time=1.0, field_time_offset=-1.0, impacts=impacts,
-                           settings=settings, baselines=False)
-
-    return run, truth
-
-
 @pytest.fixture(scope="module")
-def wall_scrape():
-    run, truth = _passage("kaplan_wall_scrape")
+def wall_scrape(field_data_passage):
+    run, truth = field_data_passage("kaplan_wall_scrape")
     # four runs, among which the nominal is the likeliest (with the default eight, run 5 is)
     return run, truth, run(FilterSettings(branch_runs=4, **ONE)), run(FilterSettings(branch_runs=0, **ONE))
 
@@ -80,8 +63,8 @@ def test_the_near_tie_is_no_longer_hidden_by_the_covariance(wall_scrape):
     assert after["position_rmse_m"] == before["position_rmse_m"]
 
 
-def test_a_passage_without_choices_is_not_rerun():
-    run, _ = _passage("kaplan_clean")
+def test_a_passage_without_choices_is_not_rerun(field_data_passage):
+    run, _ = field_data_passage("kaplan_clean")
     default, one_branch = run(FilterSettings()), run(FilterSettings(branch_runs=0))
     assert default.diagnostics.branch_spread is None
     assert not default.diagnostics.strike_impulses and not default.diagnostics.realignments
@@ -140,12 +123,12 @@ def test_a_run_that_cannot_be_compared_leaves_the_covariance_and_says_why(wall_s
     np.testing.assert_array_equal(rec.smoothed.covariance9, one_branch.smoothed.covariance9)
 
 
-def test_the_likeliest_run_is_reported_with_the_others_spread_about_it():
+def test_the_likeliest_run_is_reported_with_the_others_spread_about_it(field_data_passage):
     """``kaplan_strikes_saturated``: of the nominal and its eight re-runs, the sixth's innovations
     are the likeliest (by 127 over the nominal); its track is reported as it ran, the other eight
     fold their spread about it, and the truth is nearer (measured 1.66 -> 1.12 m, 13.5 -> 10.6 deg;
     inside 2 sigma 0.81 -> 0.84)."""
-    run, truth = _passage("kaplan_strikes_saturated")
+    run, truth = field_data_passage("kaplan_strikes_saturated")
     rec = run(FilterSettings(**ONE))
     nominal = run(FilterSettings(branch_runs=0, model_error_scales=(1.0,), **ONE))
     record = rec.diagnostics.branch_spread

@@ -8,20 +8,13 @@ benchmarks/RESULTS.md: over the 37 strike passages position 0.95 and attitude 0.
 the 54 held out 0.92 and 0.93).
 """
 
-from pathlib import Path
-
 import numpy as np
 import pytest
 
 from sensorfish.errors import InputError
-from sensorfish.estimation import FilterSettings, read_truth_csv, reconstruct
+from sensorfish.estimation import FilterSettings
 from sensorfish.estimation.output import evaluate
 from sensorfish.estimation.reconstruction import impulse_variance
-from sensorfish.events.detect import detect_events
-from sensorfish.fields.native import load_field
-from sensorfish.sensors.recording import read_recording
-
-REPO = Path(__file__).resolve().parents[2]
 
 
 def test_a_single_blow_gets_the_same_variance_from_both_models():
@@ -51,27 +44,13 @@ def test_bad_error_models_name_the_setting(value):
         FilterSettings(strike_impulse_errors=value)
 
 
-def _runner(name):
-    recording = read_recording(REPO / "field_data" / name / "recording.h5")
-    truth = read_truth_csv(REPO / "field_data" / name / "truth.csv")
-    field = load_field(REPO / "cfd_fields" / "kaplan.h5").to_flow_field()
-    release = truth.position[np.searchsorted(truth.time_s, 1.0)]
-    impacts = [(e.t_start, e.t_end) for e in detect_events(recording) if e.kind in ("strike", "scrape")]
-
-    def run(**settings):
-        return reconstruct(recording, field, release, release_time=1.0, field_time_offset=-1.0, impacts=impacts,
-                           settings=FilterSettings(**settings), baselines=False)
-
-    return run, truth
-
-
-def test_the_likelier_model_is_reported_as_it_ran():
+def test_the_likelier_model_is_reported_as_it_ran(field_data_passage):
     """``kaplan_wall_scrape`` (a wall scrape at release, blade strikes at the runner): the episode
     model's innovations are the likelier (by 8.3) and its reconstruction is reported unchanged;
     measured: attitude 2.77 -> 2.03 deg, position 0.563 -> 0.543 m, inside 2 sigma 0.911 -> 0.935."""
-    run, truth = _runner("kaplan_wall_scrape")
-    chosen = run()
-    each = {error: run(strike_impulse_errors=(error,)) for error in ("independent", "episode")}
+    run, truth = field_data_passage("kaplan_wall_scrape")
+    chosen = run(FilterSettings())
+    each = {error: run(FilterSettings(strike_impulse_errors=(error,))) for error in ("independent", "episode")}
     record = chosen.diagnostics.strike_impulse_error
     likelihoods = {c["error"]: c["log_likelihood"] for c in record["candidates"]}
     assert likelihoods == {error: rec.diagnostics.log_likelihood for error, rec in each.items()}
@@ -85,8 +64,9 @@ def test_the_likelier_model_is_reported_as_it_ran():
     assert after["position_rmse_m"] < before["position_rmse_m"]
 
 
-def test_a_passage_without_a_strike_is_run_once():
-    run, _ = _runner("kaplan_clean")
-    rec = run()
+def test_a_passage_without_a_strike_is_run_once(field_data_passage):
+    run, _ = field_data_passage("kaplan_clean")
+    rec = run(FilterSettings())
     assert rec.diagnostics.strike_impulse_error is None and not rec.diagnostics.strike_impulses
-    np.testing.assert_array_equal(rec.smoothed.position, run(strike_impulse_errors=("independent",)).smoothed.position)
+    one = run(FilterSettings(strike_impulse_errors=("independent",)))
+    np.testing.assert_array_equal(rec.smoothed.position, one.smoothed.position)
