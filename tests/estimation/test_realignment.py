@@ -5,6 +5,7 @@ sensor readings are known exactly; the field_data strike passages check what it 
 (round 3, benchmarks/RESULTS.md) their smoothed attitude was off by 73-134 degrees.
 """
 
+from functools import lru_cache
 from pathlib import Path
 from types import SimpleNamespace
 
@@ -269,6 +270,8 @@ def test_the_predicted_turn_sigma_counts_the_velocity_and_the_bias_across_the_sp
 KAPLAN_STRIKES = ("kaplan_strike", "kaplan_scrape", "kaplan_wall_scrape", "kaplan_strikes_saturated")
 
 
+# deterministic, and several tests read the same deployment's reconstruction at the defaults
+@lru_cache(maxsize=None)
 def _strike_passage(name, **settings):
     recording = read_recording(REPO / "field_data" / name / "recording.h5")
     truth = read_truth_csv(REPO / "field_data" / name / "truth.csv")
