@@ -494,18 +494,23 @@ def reconstruct(recording, field, release, *, body=None, fluid=None, settings: F
                                         with_baselines, options)
 
     rec = under(errors[0], baselines)
-    if len(errors) == 1 or not any(record["candidates"] > 0 for record in rec.diagnostics.strike_impulses):
+    # the models differ only where an episode's law acts in more than one sample (impulse_variance)
+    if len(errors) == 1 or not any(record.get("impulse_samples", 0) > 1 for record in rec.diagnostics.strike_impulses):
         return rec
     members = [rec, *(under(error, False) for error in errors[1:])]
     chosen = max(range(len(members)), key=lambda index: _score(members[index]))
     record = {"chosen": errors[chosen], "candidates": [
         {"error": error, "log_likelihood": member.diagnostics.log_likelihood,
          "diverged": member.diagnostics.diverged} for error, member in zip(errors, members)]}
-    best = members[chosen]
-    if chosen:  # the baselines do not depend on the law's error: the first run's
-        best = dataclasses.replace(best, strapdown=rec.strapdown, model_only=rec.model_only,
-                                   model_only_status=rec.model_only_status)
+    best = _with_baselines(members[chosen], rec) if chosen else rec  # they do not depend on the law's error
     return dataclasses.replace(best, diagnostics=dataclasses.replace(best.diagnostics, strike_impulse_error=record))
+
+
+def _with_baselines(rec, source):
+    """``rec`` with the strapdown and model-only baselines of ``source`` (they depend on no tuning
+    that the choices between runs change)."""
+    return dataclasses.replace(rec, strapdown=source.strapdown, model_only=source.model_only,
+                               model_only_status=source.model_only_status)
 
 
 def _score(rec) -> float:
@@ -550,7 +555,7 @@ def _branched_reconstruction(recording, field, release, settings, baselines, opt
     best = members[chosen]
     if chosen:  # the run's own track and tuning; the nominal's baselines, scale choice and branch settings
         best = dataclasses.replace(
-            best, strapdown=rec.strapdown, model_only=rec.model_only, model_only_status=rec.model_only_status,
+            _with_baselines(best, rec),
             settings=dataclasses.replace(best.settings, branch_runs=rec.settings.branch_runs,
                                          branch_sd=rec.settings.branch_sd, branch_seed=rec.settings.branch_seed),
             diagnostics=dataclasses.replace(best.diagnostics, model_error_selection=diagnostics.model_error_selection))
@@ -594,8 +599,7 @@ def _chosen_reconstruction(recording, field, release, settings, baselines, optio
         if best.filtered.time_s.shape != with_baselines.filtered.time_s.shape:
             best, _ = _reconstruct_at(recording, field, release, settings=scaled(chosen), **options)
         else:
-            best = dataclasses.replace(best, strapdown=with_baselines.strapdown, model_only=with_baselines.model_only,
-                                       model_only_status=with_baselines.model_only_status)
+            best = _with_baselines(best, with_baselines)
     diagnostics = dataclasses.replace(best.diagnostics, model_error_selection={
         "chosen_scale": float(chosen), "selection_s": settings.model_error_selection_s, "candidates": selection})
     return dataclasses.replace(best, diagnostics=diagnostics)
@@ -903,7 +907,7 @@ def impulse_variance(changes, sd: float, error: str) -> np.ndarray:
     """
     size = np.linalg.norm(np.asarray(changes, dtype=float), axis=1)
     if error == "independent":
-        return (sd * size) ** 2
+        return sd**2 * size**2
     if error == "episode":
         return sd**2 * np.diff(np.cumsum(size) ** 2, prepend=0.0)
     raise ValueError(f"unknown strike impulse error {error!r}; expected one of {STRIKE_IMPULSE_ERRORS}")
@@ -1003,6 +1007,7 @@ class _StrikeImpulses:
         # itself where that found a contact)
         variance = impulse_variance(candidates[0][1], self.settings.strike_impulse_sd,
                                     self.settings.strike_impulse_errors[0])
+        record["impulse_samples"] = int(np.count_nonzero(variance))
         n = int(np.searchsorted(self.epoch_time, t_end + self.settings.strike_test_s)) - k_pre
         n = max(1, min(n, self.epoch_time.shape[0] - 1 - k_pre))
         self.var_out[i0:i1] += variance
