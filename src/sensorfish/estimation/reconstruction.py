@@ -485,7 +485,8 @@ def reconstruct(recording, field, release, *, body=None, fluid=None, settings: F
     options = dict(body=body, fluid=fluid, release_time=release_time, recovery=recovery,
                    release_sigma_m=release_sigma_m, release_velocity=release_velocity,
                    release_velocity_sigma_m_s=release_velocity_sigma_m_s, waypoints=waypoints, impacts=impacts,
-                   field_time_offset=field_time_offset, initial_quaternion=initial_quaternion)
+                   field_time_offset=field_time_offset, initial_quaternion=initial_quaternion,
+                   contact_memo={})
     errors = settings.strike_impulse_errors
 
     def under(error, with_baselines):
@@ -609,9 +610,11 @@ def _reconstruct_at(recording, field, release, *, body=None, fluid=None, setting
                     release_time: float | None = None, recovery: PositionFix | None = None,
                     release_sigma_m: float = 0.05, release_velocity=None, release_velocity_sigma_m_s: float = 0.1,
                     waypoints=(), impacts=(), field_time_offset: float = 0.0,
-                    initial_quaternion=None, baselines: bool = True, selection_s: float | None = None):
+                    initial_quaternion=None, baselines: bool = True, selection_s: float | None = None,
+                    contact_memo: dict | None = None):
     """:func:`reconstruct` with one set of settings; with ``selection_s``, over at most that long
-    after the release. Returns (the reconstruction, whether it covers the whole recording)."""
+    after the release. Returns (the reconstruction, whether it covers the whole recording).
+    ``contact_memo`` is shared by the runs of one :func:`reconstruct` (:class:`_StrikeImpulses`)."""
     body = body or sensor_fish()
     fluid = fluid or Fluid()
     started = _time.perf_counter()
@@ -772,7 +775,7 @@ def _reconstruct_at(recording, field, release, *, body=None, fluid=None, setting
 
     impulse_dv, impulse_var = np.zeros((n_samples, 3)), np.zeros(n_samples)
     strikes = _StrikeImpulses(settings, body, model, field, impact_intervals, epoch_time, t_field, field_time_offset,
-                              s0, M, impulse_dv, impulse_var)
+                              s0, M, impulse_dv, impulse_var, {} if contact_memo is None else contact_memo)
 
     def filter_pass(k_start, n, nom_start, P_start, arrays):
         return nav.run_filter(
@@ -943,8 +946,9 @@ class _StrikeImpulses:
     nis_cap = 25.0  # one outlier epoch must not decide
 
     def __init__(self, settings, body, model, field, intervals, epoch_time, t_field, field_time_offset, s0, M,
-                 dv_out, var_out):
+                 dv_out, var_out, memo):
         self.settings, self.model, self.field = settings, model, field
+        self.memo = memo
         self.epoch_time, self.t_field, self.offset, self.s0, self.M = epoch_time, t_field, field_time_offset, s0, M
         self.dv_out, self.var_out = dv_out, var_out
         self.intervals = {}
@@ -972,12 +976,21 @@ class _StrikeImpulses:
         return [k for k in sorted(self.intervals) if k_from <= k < k_to and k not in self.done]
 
     def _contacts(self, state, i0, i1):
-        """(first contact time, velocity changes per sample of [i0, i1)) from ``state`` at sample i0."""
-        dv = np.zeros((i1 - i0, 3))
-        first = contact_impulses(self.model, self.field, self.probes, state, self.t_field[i0], self.t_field[i1 - 1],
-                                 self.search_step_s, self.settings.contact_restitution,
-                                 self.settings.contact_friction, self.t_field[i0:i1], dv)
-        return first, dv
+        """(first contact time, velocity changes per sample of [i0, i1)) from ``state`` at sample i0.
+
+        The search is deterministic, and the runs of one reconstruction (the models of the law's
+        error, whose filters agree up to the first episode) often start it from the same bits, so
+        its results are kept in ``memo`` by every input that a run can change.
+        """
+        key = (state.tobytes(), i0, i1, self.settings.contact_restitution, self.settings.contact_friction)
+        if key not in self.memo:
+            dv = np.zeros((i1 - i0, 3))
+            first = contact_impulses(self.model, self.field, self.probes, state, self.t_field[i0],
+                                     self.t_field[i1 - 1], self.search_step_s, self.settings.contact_restitution,
+                                     self.settings.contact_friction, self.t_field[i0:i1], dv)
+            self.memo[key] = (first, dv)
+        first, dv = self.memo[key]
+        return first, dv.copy()
 
     def predict(self, k_pre, nom, omega, P, trial):
         """Decide the impulses of the impact episode after epoch ``k_pre`` (post ``nom``, ``P``, rate ``omega``).
