@@ -107,10 +107,10 @@ def find_cell(axis, uniform, p):
 
 # --- the point sampler ----------------------------------------------------------------
 #
-# sample_grid_flow / sample_grid_solids run several times per right-hand side of every
+# sample_grid_flow / grid_solids_in_frame run several times per right-hand side of every
 # particle, so they allocate nothing and make no call that is not inlined:
 #
-# * the FlowField is unpacked once (``sample_grid_*`` are inlined wrappers), so no call
+# * the FlowField is unpacked once (the public samplers are inlined wrappers), so no call
 #   takes the whole tuple;
 # * the kernel behind each makes no Numba-level call on any path: an array that is live
 #   across such a call costs an atomic incref/decref pair per call (and a contended cache
@@ -175,23 +175,40 @@ def _rotate_tensor(r, g):
 
 
 @njit(**_JIT)
-def _frame_of(params, px, py, pz, time):
-    """(rotating, R as a row-major 9-tuple, frame coordinates xi, frame rate vector w)."""
+def frame_rotation(params, time):
+    """(rotating, R as a row-major 9-tuple, frame rate vector w) of a grid's frame at ``time``.
+
+    Everything of :func:`_frame_of` that does not depend on the point: a caller sampling many
+    points at one time (a body's contact probes) computes it once (:func:`grid_solids_in_frame`).
+    """
     if params[P_ROTATING] != 0.0:
         omega = params[P_OMEGA]
         ax = params[P_AXIS]
         ay = params[P_AXIS + 1]
         az = params[P_AXIS + 2]
         r = rotation_entries(ax, ay, az, omega * (time - params[P_REFERENCE_TIME]))
+        return True, r, (omega * ax, omega * ay, omega * az)
+    return False, (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0), (0.0, 0.0, 0.0)
+
+
+@njit(**_JIT)
+def _frame_coordinates(params, rotating, r, px, py, pz):
+    """The frame coordinates xi = R^T (x - c) of an inertial point (the point itself if steady)."""
+    if rotating:
         dx = px - params[P_CENTRE]
         dy = py - params[P_CENTRE + 1]
         dz = pz - params[P_CENTRE + 2]
-        # xi = R^T (x - c)
-        xi = (((0.0 + r[0] * dx) + r[3] * dy) + r[6] * dz,
-              ((0.0 + r[1] * dx) + r[4] * dy) + r[7] * dz,
-              ((0.0 + r[2] * dx) + r[5] * dy) + r[8] * dz)
-        return True, r, xi, (omega * ax, omega * ay, omega * az)
-    return (False, (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0), (px, py, pz), (0.0, 0.0, 0.0))
+        return (((0.0 + r[0] * dx) + r[3] * dy) + r[6] * dz,
+                ((0.0 + r[1] * dx) + r[4] * dy) + r[7] * dz,
+                ((0.0 + r[2] * dx) + r[5] * dy) + r[8] * dz)
+    return (px, py, pz)
+
+
+@njit(**_JIT)
+def _frame_of(params, px, py, pz, time):
+    """(rotating, R as a row-major 9-tuple, frame coordinates xi, frame rate vector w)."""
+    rotating, r, wv = frame_rotation(params, time)
+    return rotating, r, _frame_coordinates(params, rotating, r, px, py, pz), wv
 
 
 @njit(**_SCALAR_JIT)
@@ -706,15 +723,16 @@ def sample_grid_flow_first_order(field, position, time, out):
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
-def _grid_solids(params, xs, ys, zs, sdf, solid_tag, px, py, pz, time, out):
-    """:func:`sample_grid_solids` on the unpacked field members (allocation-free, no calls)."""
+def _grid_solids(params, xs, ys, zs, sdf, solid_tag, px, py, pz, frame, out):
+    """:func:`grid_solids_in_frame` on the unpacked field members (allocation-free, no calls)."""
     if params[P_HAS_SOLIDS] == 0.0:
         for m in range(SOLID_SIZE):
             out[m] = 0.0
         out[SOLID_DISTANCE] = np.inf
         out[SOLID_TAG] = NO_SOLID_TAG
         return STATUS_OK
-    rotating, r, xi, wv = _frame_of(params, px, py, pz, time)
+    rotating, r, wv = frame
+    xi = _frame_coordinates(params, rotating, r, px, py, pz)
     i, fx = find_cell(xs, params[P_UNIFORM] != 0.0, xi[0])
     j, fy = find_cell(ys, params[P_UNIFORM + 1] != 0.0, xi[1])
     k, fz = find_cell(zs, params[P_UNIFORM + 2] != 0.0, xi[2])
@@ -749,14 +767,15 @@ def _grid_solids(params, xs, ys, zs, sdf, solid_tag, px, py, pz, time, out):
 
 
 @njit(cache=True, inline="always")
-def sample_grid_solids(field, position, time, out):
-    """``sample_solids`` for KIND_GRID: distance, outward normal, nearest tag, surface velocity.
+def grid_solids_in_frame(field, position, frame, out):
+    """``sample_solids`` for KIND_GRID: distance, outward normal, nearest tag, surface velocity,
+    at a time whose :func:`frame_rotation` is ``frame``.
 
     Inside the domain the status is STATUS_OK even within a solid (the distance is then
     negative, the penetration depth); outside the domain it is STATUS_OUTSIDE with NaN.
     """
     return _grid_solids(field.params, field.x, field.y, field.z, field.sdf, field.solid_tag,
-                        position[0], position[1], position[2], time, out)
+                        position[0], position[1], position[2], frame, out)
 
 
 @njit(cache=True, inline="always")

@@ -21,7 +21,7 @@ from .base import (
     SOLID_TAG,
     STATUS_OK,
 )
-from .interpolation import sample_grid_flow, sample_grid_flow_first_order, sample_grid_solids
+from .interpolation import frame_rotation, grid_solids_in_frame, sample_grid_flow, sample_grid_flow_first_order
 
 
 @njit(cache=True, inline="always")
@@ -52,8 +52,23 @@ def sample_flow_first_order(field, position, time, out):
 @njit(cache=True, inline="always")
 def sample_solids(field, position, time, out):
     """Signed distance, normal, tag and surface velocity of the nearest solid; returns a status."""
+    return sample_solids_in_frame(field, position, solids_frame(field, time), out)
+
+
+@njit(cache=True, inline="always")
+def solids_frame(field, time):
+    """The solids' frame at ``time`` (a rotating runner's rotation), the part of
+    :func:`sample_solids` that every point sampled at that time shares."""
     if field.kind >= KIND_GRID:
-        return sample_grid_solids(field, position, time, out)
+        return frame_rotation(field.params, time)
+    return False, (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0), (0.0, 0.0, 0.0)
+
+
+@njit(cache=True, inline="always")
+def sample_solids_in_frame(field, position, frame, out):
+    """:func:`sample_solids` at a time whose :func:`solids_frame` is ``frame`` (the same bits)."""
+    if field.kind >= KIND_GRID:
+        return grid_solids_in_frame(field, position, frame, out)
     for i in range(SOLID_SIZE):
         out[i] = 0.0
     out[SOLID_DISTANCE] = np.inf

@@ -52,7 +52,7 @@ from ..fields.base import (
 from ..fields.base import KIND_GRID
 from ..fields.interpolation import _grid_flow_first_order, steady_grid_velocity
 from ..fields.analytic import sample_analytic
-from ..fields.sampling import sample_flow, sample_flow_first_order, sample_solids
+from ..fields.sampling import sample_flow, sample_flow_first_order, sample_solids, sample_solids_in_frame, solids_frame
 from ..physics.body import MODEL_LOW_RE
 from ..physics.rotation import rotation_matrix, rotation_matrix_into
 from .contact import contact_impulse
@@ -378,14 +378,18 @@ def _tracer_rk4(kind, params, xs, ys, zs, times, vel, pressure, tke, dissipation
 # --- contact helpers ------------------------------------------------------------------
 
 @njit(**_HOT)
-def _probe_sample(field, state, Q, probe, t, solid, centre):
-    """Sample the solids at a probe centre (inertial); returns (status, gap = sdf - radius)."""
+def _probe_sample(field, state, Q, probe, solid_frame, solid, centre):
+    """Sample the solids at a probe centre (inertial); returns (status, gap = sdf - radius).
+
+    ``solid_frame`` is the solids' frame at the state's time (:func:`solids_frame`), computed once for
+    all of a body's probes.
+    """
     for i in range(3):
         acc = state[i]
         for k in range(3):
             acc += Q[k, i] * probe[k]
         centre[i] = acc
-    status = sample_solids(field, centre, t, solid)
+    status = sample_solids_in_frame(field, centre, solid_frame, solid)
     return status, solid[SOLID_DISTANCE] - probe[3]
 
 
@@ -441,9 +445,10 @@ def _step_limit(field, state, t, k1, probes, params, passive, h_nominal, d0, sta
     if c0 > 4.0 * floor:
         return fraction * c0 / s_far
     Q = rotation_matrix(state[3:7])
+    solid_frame = solids_frame(field, t)
     h = h_nominal
     for p in range(probes.shape[0]):
-        st, gap = _probe_sample(field, state, Q, probes[p], t, solid, centre)
+        st, gap = _probe_sample(field, state, Q, probes[p], solid_frame, solid, centre)
         if st != STATUS_OK or not np.isfinite(gap):
             continue
         vn = _contact_point_velocity(state, Q, probes[p], solid, passive, k1, point_b, v_rel_b, normal_b)
@@ -876,6 +881,7 @@ def track_particle(body, field, state0, t0, rng, params, outlets, probes, summar
             if centre_status == STATUS_OK and np.isfinite(centre_d0) and \
                     centre_d0 - params[K_BOUND_RADIUS] <= params[K_TOLERANCE]:
                 Q = rotation_matrix(state[3:7])
+                solid_frame = solids_frame(field, t)
                 touching = False
                 if passive:
                     # the tracer's velocity for the approach speed is the flow's (sampled at the step's end)
@@ -886,7 +892,7 @@ def track_particle(body, field, state0, t0, rng, params, outlets, probes, summar
                     best_gap = np.inf
                     min_gap = np.inf
                     for p in range(probes.shape[0]):
-                        st, gap = _probe_sample(field, state, Q, probes[p], t, solid, centre)
+                        st, gap = _probe_sample(field, state, Q, probes[p], solid_frame, solid, centre)
                         if st != STATUS_OK or not np.isfinite(gap):
                             continue
                         if gap < min_gap:
@@ -903,7 +909,7 @@ def track_particle(body, field, state0, t0, rng, params, outlets, probes, summar
                             summary[S_MAX_PENETRATION] = -min_gap
                     if best < 0:
                         break
-                    st, gap = _probe_sample(field, state, Q, probes[best], t, solid, centre)
+                    st, gap = _probe_sample(field, state, Q, probes[best], solid_frame, solid, centre)
                     vn = _contact_point_velocity(state, Q, probes[best], solid, passive, k1, point_b, v_rel_b,
                                                  normal_b)
                     vt = 0.0
@@ -1080,15 +1086,16 @@ def contact_impulses(body, field, probes, state0, t0, t1, dt, restitution, frict
     t = t0
     while t < t1:
         rotation_matrix_into(state[3:7], Q)
+        solid_frame = solids_frame(field, t)
         best = -1
         best_gap = np.inf
         for j in range(probes.shape[0]):
-            status, gap = _probe_sample(field, state, Q, probes[j], t, solid, centre)
+            status, gap = _probe_sample(field, state, Q, probes[j], solid_frame, solid, centre)
             if status == STATUS_OK and gap < best_gap:
                 best_gap = gap
                 best = j
         if best >= 0 and best_gap <= 0.0:
-            _probe_sample(field, state, Q, probes[best], t, solid, centre)
+            _probe_sample(field, state, Q, probes[best], solid_frame, solid, centre)
             vn = _contact_point_velocity(state, Q, probes[best], solid, False, unused, point_b, v_rel_b, normal_b)
             if vn < 0.0:
                 contact_impulse(body.inverse_mass, point_b, normal_b, v_rel_b, restitution, friction, dnu, J)
