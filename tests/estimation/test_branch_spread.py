@@ -117,7 +117,7 @@ def test_a_run_that_cannot_be_compared_leaves_the_covariance_and_says_why(wall_s
 
     run, _, _, one_branch = wall_scrape
     monkeypatch.setattr(reconstruction, "spread_about", stopped_early)
-    rec = run(FilterSettings(branch_runs=4, **ONE))
+    rec = run.__wrapped__(FilterSettings(branch_runs=4, **ONE))  # not the session's memo: patched, it differs
     record = rec.diagnostics.branch_spread
     assert record["folded"] is False and "epochs differ" in record["reason"]
     np.testing.assert_array_equal(rec.smoothed.covariance9, one_branch.smoothed.covariance9)

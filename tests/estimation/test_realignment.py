@@ -5,7 +5,6 @@ sensor readings are known exactly; the field_data strike passages check what it 
 (round 3, benchmarks/RESULTS.md) their smoothed attitude was off by 73-134 degrees.
 """
 
-from functools import lru_cache
 from pathlib import Path
 from types import SimpleNamespace
 
@@ -13,14 +12,13 @@ import numpy as np
 import pytest
 from scipy import signal
 
-from sensorfish.estimation import FilterSettings, accuracy, consistency, read_truth_csv, reconstruct
+from sensorfish.estimation import FilterSettings, accuracy, consistency
 from sensorfish.estimation import navigation as nav
 from sensorfish.estimation.attitude import rotate_body
 from sensorfish.physics.rigid_body import skew
 from sensorfish.estimation.saturation import spin_frequency
 from sensorfish.estimation.reconstruction import (_Spin, _bridge_lost_attitude, _gyro_carried, _turn_sd_deg,
                                                   _turned, _window_alignment)
-from sensorfish.events.detect import detect_events
 from sensorfish.fields.base import SOLID_SIZE, STATUS_OK
 from sensorfish.fields.native import load_field
 from sensorfish.fields.sampling import sample_solids
@@ -270,27 +268,24 @@ def test_the_predicted_turn_sigma_counts_the_velocity_and_the_bias_across_the_sp
 KAPLAN_STRIKES = ("kaplan_strike", "kaplan_scrape", "kaplan_wall_scrape", "kaplan_strikes_saturated")
 
 
-# deterministic, and several tests read the same deployment's reconstruction at the defaults
-@lru_cache(maxsize=None)
-def _strike_passage(name, **settings):
-    recording = read_recording(REPO / "field_data" / name / "recording.h5")
-    truth = read_truth_csv(REPO / "field_data" / name / "truth.csv")
-    release = truth.position[np.searchsorted(truth.time_s, 1.0)]
-    impacts = [(e.t_start, e.t_end) for e in detect_events(recording) if e.kind in ("strike", "scrape")]
-    field = load_field(REPO / "cfd_fields" / "kaplan.h5").to_flow_field()
-    rec = reconstruct(recording, field, release, release_time=1.0, field_time_offset=-1.0, impacts=impacts,
-                      baselines=False, settings=FilterSettings(**settings))
-    return rec, truth, field
+@pytest.fixture
+def strike_passage(field_data_passage):
+    """``strike_passage(name, **settings)`` -> (reconstruction, truth) of a bundled deployment."""
+    def reconstructed(name, **settings):
+        run, truth = field_data_passage(name)
+        return run(FilterSettings(**settings)), truth
+
+    return reconstructed
 
 
 @pytest.mark.parametrize("name", KAPLAN_STRIKES)
-def test_strike_passages_keep_their_attitude(name):
+def test_strike_passages_keep_their_attitude(name, strike_passage):
     """Measured 5-30 degrees (benchmarks/RESULTS.md, round 10); without the re-alignment 73-134.
 
     The fraction inside 2 sigma is a floor, not a target: over 37 strike passages
     (``bench_reconstruct.py --strikes``) it ranges 0.41-0.98 and one passage is one draw;
     the field_data ones measure 0.63-0.88."""
-    rec, truth, _ = _strike_passage(name)
+    rec, truth = strike_passage(name)
     assert any(d["applied"] for d in rec.diagnostics.realignments)
     s = rec.smoothed
     metrics = accuracy(s.time_s, s.position, s.quaternion, s.velocity_inertial(), truth)
@@ -305,7 +300,7 @@ def _position_rmse(rec, truth):
 
 
 @pytest.mark.parametrize("name,without,fraction", (("kaplan_strike", 0.3, 0.5), ("kaplan_strikes_saturated", 2.0, 0.6)))
-def test_the_strike_impulse_from_the_contact_law_keeps_the_position(name, without, fraction):
+def test_the_strike_impulse_from_the_contact_law_keeps_the_position(name, without, fraction, strike_passage):
     """The strike's unmeasured velocity change predicted by the tracker's contact law and chosen
     by the hypothesis test (reconstruction._StrikeImpulses) cuts the position error of the
     impulse left to the process noise: 0.019 / 1.12 m against 7.99 / 3.02 m (round 19, the likeliest
@@ -314,9 +309,9 @@ def test_the_strike_impulse_from_the_contact_law_keeps_the_position(name, withou
     passage's share moves with every model change (a single strike passage, benchmarks/RESULTS.md
     round 15), hence its looser fraction. Under the per-sample model of the law's error: the
     episode model, the likelier on ``kaplan_strikes_saturated`` (round 20), applies none there."""
-    rec, truth, _ = _strike_passage(name, strike_impulse_errors=("independent",))
+    rec, truth = strike_passage(name, strike_impulse_errors=("independent",))
     assert any(p["applied"] for p in rec.diagnostics.strike_impulses)
-    plain, _, _ = _strike_passage(name, strike_impulses=False)
+    plain, _ = strike_passage(name, strike_impulses=False)
     assert not plain.diagnostics.strike_impulses
     assert _position_rmse(plain, truth) > without
     assert _position_rmse(rec, truth) < fraction * _position_rmse(plain, truth)
@@ -335,10 +330,10 @@ def test_the_strike_impulse_from_the_contact_law_keeps_the_position(name, withou
         "truth through the spin, where only the pressure and the axial accelerometer inform the velocity; "
         "over the 90 strike passages the change is 0.97 in position (benchmarks/RESULTS.md, round 14)"))),
 ))
-def test_the_strike_passage_keeps_its_position(name, bound):
+def test_the_strike_passage_keeps_its_position(name, bound, strike_passage):
     """Smoothed position RMSE through a strike with its predicted impulse: measured 0.062 m on
     ``kaplan_strike`` (round 14; 0.044 in round 10)."""
-    rec, truth, _ = _strike_passage(name)
+    rec, truth = strike_passage(name)
     assert _position_rmse(rec, truth) < bound
 
 
@@ -352,7 +347,7 @@ def test_the_strike_passage_keeps_its_position(name, bound):
     "model change; over the 37 and 54 strike passages of the bench that change moved the attitude by 1.07 "
     "(benchmarks/RESULTS.md, round 16); round 17 keeps the full model error here (the quarter's innovations are "
     "less likely) and the passage's figures"))))
-def test_the_long_axis_is_held_through_the_spin(name):
+def test_the_long_axis_is_held_through_the_spin(name, strike_passage):
     """While the gyro's long axis is clipped (1.7 s at up to 30 000 deg/s after the strike) the
     spin axis's accelerometer and magnetometer readings, which the spin does not turn, are
     compared with the model. The long axis's pointing error over the spin (from 0.2 s after
@@ -363,7 +358,7 @@ def test_the_long_axis_is_held_through_the_spin(name):
     the likelihood, round 17: a quarter on kaplan_strike; 0.8 and 11.4 since the likeliest of eight branch runs
     is reported, round 19); 4.6 and 4.7 without them (and without the tumble
     read through the gyro's filter, saturation.py)."""
-    rec, truth, _ = _strike_passage(name)
+    rec, truth = strike_passage(name)
     # one update an epoch through most of the spin's ~100 epochs, counted in its own one-degree group
     assert rec.diagnostics.accepted["accelerometer_spin_axis"] > 50
     recording = read_recording(REPO / "field_data" / name / "recording.h5")
@@ -378,13 +373,14 @@ def test_the_long_axis_is_held_through_the_spin(name):
     assert np.sqrt(np.mean(np.square(errors))) < 3.5
 
 
-def test_the_estimate_is_kept_out_of_the_solids():
-    rec, _, field = _strike_passage("kaplan_wall_scrape")
+def test_the_estimate_is_kept_out_of_the_solids(strike_passage):
+    rec, _ = strike_passage("kaplan_wall_scrape")
+    field = load_field(REPO / "cfd_fields" / "kaplan.h5").to_flow_field()
     # the strike impulses (reconstruction._StrikeImpulses) now keep this passage's estimate out of
     # the wall on their own (the constraint is not active with them since round 13): the
     # constraint is shown without them
-    constrained, _, _ = _strike_passage("kaplan_wall_scrape", strike_impulses=False)
-    free, _, _ = _strike_passage("kaplan_wall_scrape", solid_constraint_sd=0.0, strike_impulses=False)
+    constrained, _ = strike_passage("kaplan_wall_scrape", strike_impulses=False)
+    free, _ = strike_passage("kaplan_wall_scrape", solid_constraint_sd=0.0, strike_impulses=False)
     out = np.empty(SOLID_SIZE)
 
     def deepest(track):
