@@ -70,3 +70,27 @@ def test_a_passage_without_a_strike_is_run_once(field_data_passage):
     assert rec.diagnostics.strike_impulse_error is None and not rec.diagnostics.strike_impulses
     one = run(FilterSettings(strike_impulse_errors=("independent",)))
     np.testing.assert_array_equal(rec.smoothed.position, one.smoothed.position)
+
+
+def test_the_contact_search_runs_once_per_state(field_data_passage, monkeypatch):
+    """The two models' runs agree up to the first episode, so they ask the contact law for the
+    same searches from the same bits; each distinct search runs once per ``reconstruct`` call
+    (the test above shows the shared results leave the reported run unchanged to the bit)."""
+    from sensorfish.estimation import reconstruction
+
+    requests, searches = [], []
+    search, contacts = reconstruction.contact_impulses, reconstruction._StrikeImpulses._contacts
+
+    def counted_search(*args):
+        searches.append(args[3].tobytes())
+        return search(*args)
+
+    def counted_request(self, state, i0, i1):
+        requests.append((state.tobytes(), i0, i1))
+        return contacts(self, state, i0, i1)
+
+    monkeypatch.setattr(reconstruction, "contact_impulses", counted_search)
+    monkeypatch.setattr(reconstruction._StrikeImpulses, "_contacts", counted_request)
+    run, _ = field_data_passage("kaplan_wall_scrape")
+    run.__wrapped__(FilterSettings())  # not the session's memo: this run is counted
+    assert len(searches) == len(set(requests)) < len(requests)
