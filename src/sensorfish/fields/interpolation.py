@@ -174,6 +174,10 @@ def _rotate_tensor(r, g):
     return (a[0], a[1], a[2], b[0], b[1], b[2], c[0], c[1], c[2])
 
 
+# a steady frame: not rotating, R = I, no frame rate
+STEADY_FRAME = (False, (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0), (0.0, 0.0, 0.0))
+
+
 @njit(**_JIT)
 def frame_rotation(params, time):
     """(rotating, R as a row-major 9-tuple, frame rate vector w) of a grid's frame at ``time``.
@@ -188,7 +192,7 @@ def frame_rotation(params, time):
         az = params[P_AXIS + 2]
         r = rotation_entries(ax, ay, az, omega * (time - params[P_REFERENCE_TIME]))
         return True, r, (omega * ax, omega * ay, omega * az)
-    return False, (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0), (0.0, 0.0, 0.0)
+    return STEADY_FRAME
 
 
 @njit(**_JIT)

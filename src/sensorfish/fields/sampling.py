@@ -21,7 +21,8 @@ from .base import (
     SOLID_TAG,
     STATUS_OK,
 )
-from .interpolation import frame_rotation, grid_solids_in_frame, sample_grid_flow, sample_grid_flow_first_order
+from .interpolation import (STEADY_FRAME, frame_rotation, grid_solids_in_frame, sample_grid_flow,
+                            sample_grid_flow_first_order)
 
 
 @njit(cache=True, inline="always")
@@ -61,7 +62,7 @@ def solids_frame(field, time):
     :func:`sample_solids` that every point sampled at that time shares."""
     if field.kind >= KIND_GRID:
         return frame_rotation(field.params, time)
-    return False, (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0), (0.0, 0.0, 0.0)
+    return STEADY_FRAME
 
 
 @njit(cache=True, inline="always")
