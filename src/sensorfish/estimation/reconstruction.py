@@ -495,7 +495,8 @@ def reconstruct(recording, field, release, *, body=None, fluid=None, settings: F
                                         with_baselines, options)
 
     rec = under(errors[0], baselines)
-    # the models differ only where an episode's law acts in more than one sample (impulse_variance)
+    # the models differ only where an episode's law acts in more than one sample (impulse_variance);
+    # judged on the reported run, whose episodes the other model's runs would start from
     if len(errors) == 1 or not any(record.get("impulse_samples", 0) > 1 for record in rec.diagnostics.strike_impulses):
         return rec
     members = [rec, *(under(error, False) for error in errors[1:])]

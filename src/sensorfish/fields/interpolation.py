@@ -816,8 +816,7 @@ def steady_grid_velocity(params, xs, ys, zs, vel, px, py, pz, t, frame, out):
     x0, x1, x2 = px, py, pz
     if rotating:
         if frame[0] != t:
-            r = rotation_entries(params[P_AXIS], params[P_AXIS + 1], params[P_AXIS + 2],
-                                 params[P_OMEGA] * (t - params[P_REFERENCE_TIME]))
+            _, r, _ = frame_rotation(params, t)
             frame[0] = t
             for m in range(9):
                 frame[1 + m] = r[m]
