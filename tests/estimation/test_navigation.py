@@ -85,9 +85,10 @@ def test_triad_recovers_a_known_attitude():
     np.testing.assert_allclose(rotation_matrix(found), Q, atol=1e-12)
 
 
-def run_open_loop(field, nom0, gyro_rate, n_samples, jacobian_samples):
+def run_open_loop(field, nom0, gyro_rate, n_samples, jacobian_samples, impact=False):
     """Run the filter kernel with no measurement: returns its predicted nominal and transition.
-    ``gyro_rate`` is one reading for every sample, or one per sample (n_samples + 1 x 3)."""
+    ``gyro_rate`` is one reading for every sample, or one per sample (n_samples + 1 x 3);
+    ``impact``: every sample in a detected impact."""
     fs = 2048.0
     time = np.arange(n_samples + 1) / fs
     gyro = np.array(gyro_rate, float) if np.ndim(gyro_rate) == 2 else np.tile(gyro_rate, (n_samples + 1, 1))
@@ -104,7 +105,7 @@ def run_open_loop(field, nom0, gyro_rate, n_samples, jacobian_samples):
            np.zeros((E + 1, nav.N_GROUPS), dtype=np.int8), np.zeros(E + 1), np.zeros((E + 1, 3))]
     done = nav.run_filter(time, zeros3, gyro, np.ones((n_samples + 1, 3), dtype=np.bool_), np.zeros(n_samples + 1), zeros3, none, none, none,
                           np.full(n_samples + 1, -1, dtype=np.int64), np.full(n_samples + 1, -1, dtype=np.int64),
-                          np.tile([1.0, 0.0], (n_samples + 1, 1)), none,
+                          np.tile([1.0, 0.0], (n_samples + 1, 1)), np.full(n_samples + 1, impact),
                           np.zeros(n_samples + 1), np.zeros(n_samples + 1), np.zeros((n_samples + 1, 3)),
                           np.zeros(n_samples + 1), 0,
                           n_samples, E, jacobian_samples, nom0, np.eye(nav.NX), model, field, par,
@@ -114,11 +115,12 @@ def run_open_loop(field, nom0, gyro_rate, n_samples, jacobian_samples):
     return out[1][1], out[4][0]
 
 
-def test_transition_matrix_matches_finite_differences_of_the_propagation(kaplan):
+@pytest.mark.parametrize("impact", [False, True], ids=["free", "impact"])
+def test_transition_matrix_matches_finite_differences_of_the_propagation(kaplan, impact):
     nom0 = nominal_state()
     gyro = np.array([0.4, -0.3, 0.8])
     steps = 16
-    reference, Phi = run_open_loop(kaplan, nom0, gyro, steps, 4)
+    reference, Phi = run_open_loop(kaplan, nom0, gyro, steps, 4, impact)
     eps = np.full(nav.NX, 1e-5)
     eps[nav.X_TH:nav.X_TH + 3] = 1e-6
     eps[nav.X_BG:nav.X_BG + 3] = 1e-6
@@ -128,8 +130,8 @@ def test_transition_matrix_matches_finite_differences_of_the_propagation(kaplan)
     for j in range(nav.NX):
         dx = np.zeros(nav.NX)
         dx[j] = eps[j]
-        plus, _ = run_open_loop(kaplan, perturb(nom0, dx), gyro, steps, 4)
-        minus, _ = run_open_loop(kaplan, perturb(nom0, -dx), gyro, steps, 4)
+        plus, _ = run_open_loop(kaplan, perturb(nom0, dx), gyro, steps, 4, impact)
+        minus, _ = run_open_loop(kaplan, perturb(nom0, -dx), gyro, steps, 4, impact)
         numeric[:, j] = (difference(plus, reference) - difference(minus, reference)) / (2 * eps[j])
     # Phi is a second-order expansion over 4-sample blocks: agreement to O(dt^2) of the dynamics
     scale = np.maximum(1.0, np.abs(numeric))
@@ -137,6 +139,41 @@ def test_transition_matrix_matches_finite_differences_of_the_propagation(kaplan)
     # and the coupling blocks that carry the physics are really there
     assert np.abs(Phi[nav.X_V:nav.X_V + 3, nav.X_DV:nav.X_DV + 3]).max() > 1e-3
     assert np.abs(Phi[nav.X_TH:nav.X_TH + 3, nav.X_BG:nav.X_BG + 3]).max() > 1e-4
+    # the flow error follows the disturbance except in contact
+    assert (np.abs(Phi[nav.X_DV:nav.X_DV + 3, nav.X_D:nav.X_D + 3]).max() < 1e-12) == impact
+
+
+def test_a_contact_force_moves_the_body_and_not_the_flow_error(kaplan):
+    """Out of contact d is the unmodelled flow's acceleration, which the probe follows: the flow
+    error integrates it as the velocity does, and the slip is left to the drag. In an impact it is
+    the contact force on the body alone: the velocity integrates it, the flow error only decays."""
+    nom0 = nominal_state()
+    nom0[nav.N_D:nav.N_D + 3] = (400.0, -250.0, 150.0)  # m/s^2, a strike's contact force per unit mass
+    steps, tau_d, tau_v = 16, 0.2, 0.5
+    Q = rotation_matrix(nom0[nav.N_E:nav.N_E + 4])
+    dt = steps / 2048.0
+    # d decays over the steps (tau_d) and what the flow error took of it decays after (tau_v):
+    # int_0^T d0 exp(-s / tau_d) exp(-(T - s) / tau_v) ds, in inertial axes (the body does not
+    # turn: no rate beyond the small gyro bias)
+    rate = 1.0 / tau_d - 1.0 / tau_v
+    integral = Q.T @ nom0[nav.N_D:nav.N_D + 3] * np.exp(-dt / tau_v) * (1.0 - np.exp(-dt * rate)) / rate
+    dV0 = nom0[nav.N_DV:nav.N_DV + 3]
+    decayed = dV0 * np.exp(-dt / tau_v)
+    gyro = np.zeros(3)
+    free, _ = run_open_loop(kaplan, nom0, gyro, steps, 4, False)
+    struck, _ = run_open_loop(kaplan, nom0, gyro, steps, 4, True)
+    # to the kernel's per-sample steps (a few tenths of a percent over these 16)
+    np.testing.assert_allclose(free[nav.N_DV:nav.N_DV + 3] - decayed, integral, rtol=5e-3)
+    np.testing.assert_allclose(struck[nav.N_DV:nav.N_DV + 3], decayed, rtol=1e-12)
+    # the velocity takes the same impulse either way: what differs is what it is relative to
+    v_free = rotation_matrix(free[nav.N_E:nav.N_E + 4]).T @ free[nav.N_V:nav.N_V + 3]
+    v_struck = rotation_matrix(struck[nav.N_E:nav.N_E + 4]).T @ struck[nav.N_V:nav.N_V + 3]
+    v0 = Q.T @ nom0[nav.N_V:nav.N_V + 3]
+    assert np.linalg.norm(v_struck - v0) > 0.5 * np.linalg.norm(integral)
+    # the contact's slip, less what the drag relaxed of it over the 8 ms (~0.1 s relaxation)
+    slip_change = (v_struck - struck[nav.N_DV:nav.N_DV + 3]) - (v_free - free[nav.N_DV:nav.N_DV + 3])
+    assert 0.85 < np.linalg.norm(slip_change) / np.linalg.norm(integral) < 1.0
+    assert slip_change @ integral / (np.linalg.norm(slip_change) * np.linalg.norm(integral)) > 0.999
 
 
 def test_the_covariance_turns_with_the_nominal_through_a_noisy_spin(kaplan):
@@ -153,8 +190,8 @@ def test_the_covariance_turns_with_the_nominal_through_a_noisy_spin(kaplan):
     for j in range(3):
         dx = np.zeros(nav.NX)
         dx[nav.X_TH + j] = 1e-6
-        plus, _ = run_open_loop(kaplan, perturb(nom0, dx), gyro, steps, 4)
-        minus, _ = run_open_loop(kaplan, perturb(nom0, -dx), gyro, steps, 4)
+        plus, _ = run_open_loop(kaplan, perturb(nom0, dx), gyro, steps, 4, impact)
+        minus, _ = run_open_loop(kaplan, perturb(nom0, -dx), gyro, steps, 4, impact)
         numeric[:, j] = (difference(plus, reference) - difference(minus, reference))[nav.X_TH:nav.X_TH + 3] / 2e-6
     np.testing.assert_allclose(Phi[nav.X_TH:nav.X_TH + 3, nav.X_TH:nav.X_TH + 3], numeric, atol=2e-3)
 

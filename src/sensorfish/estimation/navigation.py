@@ -288,7 +288,7 @@ def _column_size(Ju, Jh, col):
 
 
 @njit(cache=True)
-def system_matrix(Jp, Ju, omega, nom, tau_d, tau_v, F, measured=None):
+def system_matrix(Jp, Ju, omega, nom, tau_d, tau_v, F, measured=None, contact=False):
     """Continuous error dynamics ``d(dx)/dt = F dx`` (fills ``F``, NX x NX).
 
     Model rows from the forward differences; attitude rows analytic for the body-axes
@@ -300,7 +300,9 @@ def system_matrix(Jp, Ju, omega, nom, tau_d, tau_v, F, measured=None):
     The coupling of ``d`` and ``dV`` holds outside the field too, where the model keeps the
     inertial velocity: there a sustained ``d`` is high-passed (a probe drifting out of the
     field keeps its velocity; the accelerometer alone, with a wrong attitude after a strike,
-    would carry it kilometres).
+    would carry it kilometres). In ``contact`` (an impact block) ``d`` is the contact force on
+    the body alone and does not move the flow error: it changes the slip, which the drag then
+    relaxes.
     """
     for i in range(NX):
         for j in range(NX):
@@ -328,15 +330,17 @@ def system_matrix(Jp, Ju, omega, nom, tau_d, tau_v, F, measured=None):
             F[X_P + i, X_DV + j] = Jp[i, 12 + j]
             F[X_V + i, X_DV + j] = Ju[i, 12 + j]
     # the flow error integrates the disturbance (the probe follows the unmodelled flow's
-    # acceleration): dV' = Q^T d - dV / tau_v, so d(dV)' = Q^T dd - Q^T [d x] dphi
+    # acceleration): dV' = Q^T d - dV / tau_v, so d(dV)' = Q^T dd - Q^T [d x] dphi; not in
+    # contact, where d is a force on the body only
     Q = rotation_matrix(nom[N_E:N_E + 4])
     d = nom[N_D:N_D + 3]
-    for i in range(3):
-        for j in range(3):
-            F[X_DV + i, X_D + j] = Q[j, i]
-        F[X_DV + i, X_TH + 0] = -(Q[1, i] * d[2] - Q[2, i] * d[1])
-        F[X_DV + i, X_TH + 1] = -(Q[2, i] * d[0] - Q[0, i] * d[2])
-        F[X_DV + i, X_TH + 2] = -(Q[0, i] * d[1] - Q[1, i] * d[0])
+    if not contact:
+        for i in range(3):
+            for j in range(3):
+                F[X_DV + i, X_D + j] = Q[j, i]
+            F[X_DV + i, X_TH + 0] = -(Q[1, i] * d[2] - Q[2, i] * d[1])
+            F[X_DV + i, X_TH + 1] = -(Q[2, i] * d[0] - Q[0, i] * d[2])
+            F[X_DV + i, X_TH + 2] = -(Q[0, i] * d[1] - Q[1, i] * d[0])
     # ... and the flow error's decay is an acceleration of the flow too: the body velocity
     # gets -Q dV / tau_v, so neither d nor the decay changes the slip v - Q dV
     for i in range(3):
@@ -806,7 +810,7 @@ def run_filter(time, accel, gyro, gyro_measured, pressure, mag, valid_acc, valid
                 weight = 0.5 * (time[i + 1] - time[i]) / dt_block
                 for c in range(3):
                     omega_block[c] += weight * (block_rates[i - j0, c] + block_rates[i + 1 - j0, c])
-            system_matrix(Jp, Ju, omega_block, nom, par[PAR_TAU_D], par[PAR_TAU_V], F, gyro_measured[j0])
+            system_matrix(Jp, Ju, omega_block, nom, par[PAR_TAU_D], par[PAR_TAU_V], F, gyro_measured[j0], hit)
             Phi_sub = transition(F, dt_block, omega_block, eye)
             _process_noise(par, hit, dt_block, nom, Qd)
             for c in range(3):
@@ -888,8 +892,10 @@ def run_filter(time, accel, gyro, gyro_measured, pressure, mag, valid_acc, valid
                 v_next = Q_next @ (v_inertial + 0.5 * dt * (a1 + a2) + dt * forcing)
                 decay = np.exp(-dt / par[PAR_TAU_D])
                 decay_v = np.exp(-dt / par[PAR_TAU_V])
+                # in an impact block d is the contact force: the body's alone (system_matrix)
+                follow = 0.0 if hit else dt
                 for c in range(3):
-                    nom[N_DV + c] = decay_v * nom[N_DV + c] + dt * (
+                    nom[N_DV + c] = decay_v * nom[N_DV + c] + follow * (
                         Q[0, c] * nom[N_D] + Q[1, c] * nom[N_D + 1] + Q[2, c] * nom[N_D + 2])
                     nom[N_P + c] += 0.5 * dt * (pdot1[c] + pdot2[c])
                     nom[N_V + c] = v_next[c]

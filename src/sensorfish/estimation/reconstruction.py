@@ -65,7 +65,8 @@ class FilterSettings:
     jacobian_samples: int = 8
     # model error and turbulence: disturbance acceleration d (body axes), Gauss-Markov
     # d is the acceleration of the unmodelled flow, which the probe follows: it drives the flow
-    # error dV as well as the body velocity (docs/reconstruction.md)
+    # error dV as well as the body velocity; in an impact it is the contact force, which drives
+    # the body velocity alone (docs/reconstruction.md)
     model_error_accel_sd: float = 4.0  # m/s^2, steady-state 1-sigma of d
     model_error_time_s: float = 0.03  # s, correlation time of d
     # CFD velocity error: dV (inertial) added to the field's flow, Gauss-Markov
