@@ -317,29 +317,22 @@ def test_the_strike_impulse_from_the_contact_law_keeps_the_position(name, withou
     assert _position_rmse(rec, truth) < fraction * _position_rmse(plain, truth)
 
 
-@pytest.mark.parametrize("name,bound", (
-    ("kaplan_strike", 0.1),
-    pytest.param("kaplan_strikes_saturated", 0.6, marks=pytest.mark.xfail(strict=True, reason=(
-        "issue 6: 1.68 m since the likelier of two models of the contact law's error is reported (round 20: "
-        "the episode model, likelier by 20, where the per-sample one gave 1.12 m), "
-        "1.12 m since the likeliest of eight branch runs is reported (round 19), 1.66 m since the flow error adds "
-        "(grad V) dV to the flow acceleration (round 16), 1.04 m since the magnetometer "
-        "is read through its filter's delay (0.18 m in round 13, "
-        "0.214 in round 10): the strike hypothesis chosen now ends its 0.2 s test 0.26 m off (the round 13 "
-        "one 0.51 m) but the estimate then follows the draft tube's flow from there at ~0.7 m/s off the "
-        "truth through the spin, where only the pressure and the axial accelerometer inform the velocity; "
-        "over the 90 strike passages the change is 0.97 in position (benchmarks/RESULTS.md, round 14)"))),
-))
+@pytest.mark.parametrize("name,bound", (("kaplan_strike", 0.1), ("kaplan_strikes_saturated", 0.25)))
 def test_the_strike_passage_keeps_its_position(name, bound, strike_passage):
-    """Smoothed position RMSE through a strike with its predicted impulse: measured 0.062 m on
-    ``kaplan_strike`` (round 14; 0.044 in round 10)."""
+    """Smoothed position RMSE through a strike with its predicted impulse, against the issue's
+    0.25 m where the passage is single-draw sensitive: measured 0.016 and 0.157 m since the contact
+    force the accelerometer reads moves the body and not the flow error (round 22; 0.019 and
+    1.68 m in round 21, the saturated one 1.12 m in round 19, 1.66 in round 16, 1.04 in round 14,
+    0.18 in round 13, 0.214 in round 10: a single strike passage moves by several times with any
+    model change; 0.062 m on ``kaplan_strike`` in round 14, 0.044 in round 10)."""
     rec, truth = strike_passage(name)
     assert _position_rmse(rec, truth) < bound
 
 
 @pytest.mark.parametrize("name", ("kaplan_strike",
                                   pytest.param("kaplan_strikes_saturated", marks=pytest.mark.xfail(
-    strict=True, reason="issue 6: 25.9 deg rms since the likelier of two models of the contact law's error is reported "
+    strict=True, reason="issue 6: 8.8 deg rms since the contact force moves the body and not the flow error "
+    "(round 22); 25.9 deg rms since the likelier of two models of the contact law's error is reported "
     "(round 20: the episode model; 11.4 under the per-sample one); 11.4 since the likeliest of eight branch runs is "
     "reported (round 19); 15.0 since the flow "
     "error adds (grad V) dV to the flow acceleration (round 16; 3.2 in "
@@ -356,7 +349,7 @@ def test_the_long_axis_is_held_through_the_spin(name, strike_passage):
     hard iron; 4.5 and 3.2 since the magnetometer's scale factors are estimated, round 15; 4.3 and 15.0 since the
     flow error adds (grad V) dV to the flow acceleration, round 16; 0.8 and 15.0 since the model error is chosen by
     the likelihood, round 17: a quarter on kaplan_strike; 0.8 and 11.4 since the likeliest of eight branch runs
-    is reported, round 19); 4.6 and 4.7 without them (and without the tumble
+    is reported, round 19; 1.35 and 8.8 since the contact force moves the body alone, round 22); 4.6 and 4.7 without them (and without the tumble
     read through the gyro's filter, saturation.py)."""
     rec, truth = strike_passage(name)
     # one update an epoch through most of the spin's ~100 epochs, counted in its own one-degree group
