@@ -190,8 +190,8 @@ def test_the_covariance_turns_with_the_nominal_through_a_noisy_spin(kaplan):
     for j in range(3):
         dx = np.zeros(nav.NX)
         dx[nav.X_TH + j] = 1e-6
-        plus, _ = run_open_loop(kaplan, perturb(nom0, dx), gyro, steps, 4, impact)
-        minus, _ = run_open_loop(kaplan, perturb(nom0, -dx), gyro, steps, 4, impact)
+        plus, _ = run_open_loop(kaplan, perturb(nom0, dx), gyro, steps, 4)
+        minus, _ = run_open_loop(kaplan, perturb(nom0, -dx), gyro, steps, 4)
         numeric[:, j] = (difference(plus, reference) - difference(minus, reference))[nav.X_TH:nav.X_TH + 3] / 2e-6
     np.testing.assert_allclose(Phi[nav.X_TH:nav.X_TH + 3, nav.X_TH:nav.X_TH + 3], numeric, atol=2e-3)
 
