@@ -342,7 +342,7 @@ def system_matrix(Jp, Ju, omega, nom, tau_d, tau_v, F, measured=None, contact=Fa
             F[X_DV + i, X_TH + 1] = -(Q[2, i] * d[0] - Q[0, i] * d[2])
             F[X_DV + i, X_TH + 2] = -(Q[0, i] * d[1] - Q[1, i] * d[0])
     # ... and the flow error's decay is an acceleration of the flow too: the body velocity
-    # gets -Q dV / tau_v, so neither d nor the decay changes the slip v - Q dV
+    # gets -Q dV / tau_v, so (out of contact) neither d nor the decay changes the slip v - Q dV
     for i in range(3):
         for j in range(3):
             F[X_V + i, X_DV + j] -= Q[i, j] / tau_v
