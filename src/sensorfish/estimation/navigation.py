@@ -811,6 +811,9 @@ def run_filter(time, accel, gyro, gyro_measured, pressure, mag, valid_acc, valid
                 for c in range(3):
                     omega_block[c] += weight * (block_rates[i - j0, c] + block_rates[i + 1 - j0, c])
             system_matrix(Jp, Ju, omega_block, nom, par[PAR_TAU_D], par[PAR_TAU_V], F, gyro_measured[j0], hit)
+            # in an impact block d is the contact force, the body's alone: the flow error does not
+            # take it up (the same switch as system_matrix's contact)
+            flow_share = 0.0 if hit else 1.0
             Phi_sub = transition(F, dt_block, omega_block, eye)
             _process_noise(par, hit, dt_block, nom, Qd)
             for c in range(3):
@@ -892,10 +895,8 @@ def run_filter(time, accel, gyro, gyro_measured, pressure, mag, valid_acc, valid
                 v_next = Q_next @ (v_inertial + 0.5 * dt * (a1 + a2) + dt * forcing)
                 decay = np.exp(-dt / par[PAR_TAU_D])
                 decay_v = np.exp(-dt / par[PAR_TAU_V])
-                # in an impact block d is the contact force: the body's alone (system_matrix)
-                follow = 0.0 if hit else dt
                 for c in range(3):
-                    nom[N_DV + c] = decay_v * nom[N_DV + c] + follow * (
+                    nom[N_DV + c] = decay_v * nom[N_DV + c] + flow_share * dt * (
                         Q[0, c] * nom[N_D] + Q[1, c] * nom[N_D + 1] + Q[2, c] * nom[N_D + 2])
                     nom[N_P + c] += 0.5 * dt * (pdot1[c] + pdot2[c])
                     nom[N_V + c] = v_next[c]
