@@ -1,0 +1,89 @@
+"""How discontinuous the model's acceleration is along the field_data truths (a diagnostic, issue 6).
+
+    python benchmarks/acceleration_jumps.py --json
+
+The gridded fields are trilinear in velocity, so the velocity gradient, and with it the flow
+acceleration ``(grad V) V`` that the Froude-Krylov and added-mass forces read, is constant
+inside a cell and jumps at its faces. The tracker makes the truths with that field and the
+filter predicts the accelerometer with it, so both see the same jumps; but where the filter's
+position is off by a few centimetres it crosses a face at another time than the truth did,
+and the epoch's innovation then holds a piece of the jump that no state explains
+(benchmarks/RESULTS.md, round 23). This script measures the jumps: for each Kaplan
+deployment of ``field_data/``, the body model's acceleration (``navigation.model_rates``:
+body-velocity rate plus ``w x v``, body axes, without gravity) along the truth, and its
+changes between consecutive truth samples (0.5 ms) away from the truth's strikes and scrapes.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+REPO = Path(__file__).resolve().parents[1]
+DEPLOYMENTS = ("kaplan_clean", "kaplan_cfd_error", "kaplan_strike", "kaplan_scrape", "kaplan_wall_scrape",
+               "kaplan_strikes_saturated")
+
+
+def model_acceleration(truth, field, model, field_time_offset=-1.0):
+    """(N, 3) body-axes acceleration of the model at each truth state (NaN where the field
+    cannot be sampled), the filter's prediction of the accelerometer less gravity and bias."""
+    from sensorfish.estimation import navigation as nav
+    from sensorfish.fields.base import FLOW_SIZE, STATUS_OK
+
+    state13, deriv, flow = np.empty(13), np.empty(13), np.empty(FLOW_SIZE)
+    pdot, udot = np.empty(3), np.empty(3)
+    out = np.full((len(truth.time_s), 3), np.nan)
+    nom = np.zeros(nav.NOM)
+    for j, t in enumerate(truth.time_s):
+        nom[nav.N_P:nav.N_P + 3] = truth.position[j]
+        nom[nav.N_E:nav.N_E + 4] = truth.quaternion[j]
+        nom[nav.N_V:nav.N_V + 3] = truth.velocity_body[j]
+        omega = np.ascontiguousarray(truth.omega_body[j], dtype=float)
+        if nav.model_rates(t + field_time_offset, nom, omega, model, field, state13, deriv, flow, pdot,
+                           udot) == STATUS_OK:
+            out[j] = udot + np.cross(omega, truth.velocity_body[j])
+    return out
+
+
+def jumps(name, threshold):
+    from sensorfish.estimation import read_truth_csv
+    from sensorfish.fields.native import load_field
+    from sensorfish.physics.body import Fluid, body_model, sensor_fish
+
+    folder = REPO / "field_data" / name
+    truth = read_truth_csv(folder / "truth.csv")
+    events = pd.read_csv(folder / "truth_events.csv", comment="#")
+    field = load_field(REPO / "cfd_fields" / "kaplan.h5").to_flow_field()
+    released = truth.time_s >= 1.0  # after the pipe hold, as the filter starts
+    acceleration = model_acceleration(truth, field, body_model(sensor_fish(), Fluid()))
+    step = np.linalg.norm(np.diff(acceleration, axis=0), axis=1)
+    keep = released[1:] & np.isfinite(step)
+    for _, event in events.iterrows():
+        if event["kind"] in ("strike", "scrape"):
+            keep &= ~((truth.time_s[1:] > event["t_start"] - 0.003) & (truth.time_s[1:] < event["t_end"] + 0.003))
+    in_field_s = float(np.sum(np.diff(truth.time_s)[keep]))
+    return {"deployment": name, "seconds_in_field": in_field_s,
+            f"jumps_above_{threshold:g}_m_s2": int(np.sum(step[keep] > threshold)),
+            "largest_jump_m_s2": float(np.max(step[keep])) if keep.any() else float("nan"),
+            "median_step_m_s2": float(np.median(step[keep])) if keep.any() else float("nan")}
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--json", action="store_true")
+    parser.add_argument("--threshold", type=float, default=20.0, help="m/s^2 between consecutive truth samples")
+    args = parser.parse_args(argv)
+    rows = [jumps(name, args.threshold) for name in DEPLOYMENTS]
+    if args.json:
+        print(json.dumps(rows, indent=1))
+    else:
+        for row in rows:
+            print(row)
+
+
+if __name__ == "__main__":
+    main()
