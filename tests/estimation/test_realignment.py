@@ -280,18 +280,18 @@ def strike_passage(field_data_passage):
 
 @pytest.mark.parametrize("name", KAPLAN_STRIKES)
 def test_strike_passages_keep_their_attitude(name, strike_passage):
-    """Measured 5-30 degrees (benchmarks/RESULTS.md, round 10); without the re-alignment 73-134.
+    """Measured 1.8-7.8 degrees with 0.95-1.00 inside 2 sigma (benchmarks/RESULTS.md, round 22);
+    without the re-alignment 73-134 degrees (round 10).
 
-    The fraction inside 2 sigma is a floor, not a target: over 37 strike passages
-    (``bench_reconstruct.py --strikes``) it ranges 0.41-0.98 and one passage is one draw;
-    the field_data ones measure 0.63-0.88."""
+    The fraction inside 2 sigma is a floor, not a target: over the strike passages of
+    ``bench_reconstruct.py --strikes`` it ranges 0.4-1.0 and one passage is one draw."""
     rec, truth = strike_passage(name)
     assert any(d["applied"] for d in rec.diagnostics.realignments)
     s = rec.smoothed
     metrics = accuracy(s.time_s, s.position, s.quaternion, s.velocity_inertial(), truth)
     metrics.update(consistency(s.time_s, s.position, s.quaternion, s.velocity_body, s.covariance9, truth))
-    assert metrics["attitude_rmse_deg"] < 40.0
-    assert metrics["within_2sigma_all"] > 0.55
+    assert metrics["attitude_rmse_deg"] < 15.0
+    assert metrics["within_2sigma_all"] > 0.8
 
 
 def _position_rmse(rec, truth):
@@ -299,16 +299,14 @@ def _position_rmse(rec, truth):
     return accuracy(s.time_s, s.position, s.quaternion, s.velocity_inertial(), truth)["position_rmse_m"]
 
 
-@pytest.mark.parametrize("name,without,fraction", (("kaplan_strike", 0.3, 0.5), ("kaplan_strikes_saturated", 2.0, 0.6)))
+@pytest.mark.parametrize("name,without,fraction", (("kaplan_strike", 1.0, 0.1), ("kaplan_strikes_saturated", 1.0, 0.25)))
 def test_the_strike_impulse_from_the_contact_law_keeps_the_position(name, without, fraction, strike_passage):
     """The strike's unmeasured velocity change predicted by the tracker's contact law and chosen
     by the hypothesis test (reconstruction._StrikeImpulses) cuts the position error of the
-    impulse left to the process noise: 0.019 / 1.12 m against 7.99 / 3.02 m (round 19, the likeliest
-    of eight branch runs reported; 0.049 / 1.66 m in round 16, 0.06 / 1.04
-    against 1.22 / 2.96 m in round 14, 0.365 / 2.93 m without it in round 9). The saturated
-    passage's share moves with every model change (a single strike passage, benchmarks/RESULTS.md
-    round 15), hence its looser fraction. Under the per-sample model of the law's error: the
-    episode model, the likelier on ``kaplan_strikes_saturated`` (round 20), applies none there."""
+    impulse left to the process noise: 0.016 / 0.157 m against 8.5 / 3.0 m (benchmarks/RESULTS.md,
+    round 22). A single strike passage moves by several times with any model change (round 15),
+    hence the margins. Under the per-sample model of the law's error: the episode model, the
+    likelier on ``kaplan_strikes_saturated`` (round 20), applies none there."""
     rec, truth = strike_passage(name, strike_impulse_errors=("independent",))
     assert any(p["applied"] for p in rec.diagnostics.strike_impulses)
     plain, _ = strike_passage(name, strike_impulses=False)
@@ -321,36 +319,24 @@ def test_the_strike_impulse_from_the_contact_law_keeps_the_position(name, withou
 def test_the_strike_passage_keeps_its_position(name, bound, strike_passage):
     """Smoothed position RMSE through a strike with its predicted impulse, against the issue's
     0.25 m where the passage is single-draw sensitive: measured 0.016 and 0.157 m since the contact
-    force the accelerometer reads moves the body and not the flow error (round 22; 0.019 and
-    1.68 m in round 21, the saturated one 1.12 m in round 19, 1.66 in round 16, 1.04 in round 14,
-    0.18 in round 13, 0.214 in round 10: a single strike passage moves by several times with any
-    model change; 0.062 m on ``kaplan_strike`` in round 14, 0.044 in round 10)."""
+    force the accelerometer reads moves the body and not the flow error (benchmarks/RESULTS.md,
+    round 22; the saturated one 1.68 m before it: a single strike passage moves by several times
+    with any model change)."""
     rec, truth = strike_passage(name)
     assert _position_rmse(rec, truth) < bound
 
 
 @pytest.mark.parametrize("name", ("kaplan_strike",
                                   pytest.param("kaplan_strikes_saturated", marks=pytest.mark.xfail(
-    strict=True, reason="issue 6: 8.8 deg rms since the contact force moves the body and not the flow error "
-    "(round 22); 25.9 deg rms since the likelier of two models of the contact law's error is reported "
-    "(round 20: the episode model; 11.4 under the per-sample one); 11.4 since the likeliest of eight branch runs is "
-    "reported (round 19); 15.0 since the flow "
-    "error adds (grad V) dV to the flow acceleration (round 16; 3.2 in "
-    "round 15, 8.6 in round 14, 15.9 in round 11): a single strike passage, which moves by several times with any "
-    "model change; over the 37 and 54 strike passages of the bench that change moved the attitude by 1.07 "
-    "(benchmarks/RESULTS.md, round 16); round 17 keeps the full model error here (the quarter's innovations are "
-    "less likely) and the passage's figures"))))
+    strict=True, reason="issue 6: 8.8 deg rms against 3.5 (benchmarks/RESULTS.md, round 22; 25.9 in round 21, "
+    "3.2-15.9 in rounds 11-19): a single strike passage, which moves by several times with any model change"))))
 def test_the_long_axis_is_held_through_the_spin(name, strike_passage):
     """While the gyro's long axis is clipped (1.7 s at up to 30 000 deg/s after the strike) the
     spin axis's accelerometer and magnetometer readings, which the spin does not turn, are
     compared with the model. The long axis's pointing error over the spin (from 0.2 s after
-    it starts): measured 2.7 and 1.8 degrees (2.3 and 9.4 since the strike impulses, 1.8 and 18.2 since the
-    re-alignment is measured during the spin, 0.9 and 15.9 since the roll is read about the magnetometer's
-    hard iron; 4.5 and 3.2 since the magnetometer's scale factors are estimated, round 15; 4.3 and 15.0 since the
-    flow error adds (grad V) dV to the flow acceleration, round 16; 0.8 and 15.0 since the model error is chosen by
-    the likelihood, round 17: a quarter on kaplan_strike; 0.8 and 11.4 since the likeliest of eight branch runs
-    is reported, round 19; 1.35 and 8.8 since the contact force moves the body alone, round 22); 4.6 and 4.7 without them (and without the tumble
-    read through the gyro's filter, saturation.py)."""
+    it starts): measured 1.35 and 8.8 degrees on ``kaplan_strike`` and ``kaplan_strikes_saturated``
+    (benchmarks/RESULTS.md, round 22; the history of both in rounds 10-22); 4.6 and 4.7 without
+    the spin-axis updates (and without the tumble read through the gyro's filter, saturation.py)."""
     rec, truth = strike_passage(name)
     # one update an epoch through most of the spin's ~100 epochs, counted in its own one-degree group
     assert rec.diagnostics.accepted["accelerometer_spin_axis"] > 50
