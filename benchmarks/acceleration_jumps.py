@@ -4,8 +4,8 @@
 
 The gridded fields are trilinear in velocity, so the velocity gradient, and with it the flow
 acceleration ``(grad V) V`` that the Froude-Krylov and added-mass forces read, is constant
-inside a cell and jumps at its faces. The tracker makes the truths with that field and the
-filter predicts the accelerometer with it, so both see the same jumps; but where the filter's
+inside a cell and jumps at its faces. The tracker makes the truths with that field (``kaplan_cfd_error``'s
+with its error added) and the filter predicts the accelerometer with it, so both see the jumps; but where the filter's
 position is off by a few centimetres it crosses a face at another time than the truth did,
 and the epoch's innovation then holds a piece of the jump that no state explains
 (benchmarks/RESULTS.md, round 23). This script measures the jumps: for each Kaplan
@@ -24,11 +24,13 @@ import numpy as np
 import pandas as pd
 
 REPO = Path(__file__).resolve().parents[1]
+# the field_data recordings start with a 1 s pipe hold; the field's clock starts at the release
+RELEASE_S = 1.0
 DEPLOYMENTS = ("kaplan_clean", "kaplan_cfd_error", "kaplan_strike", "kaplan_scrape", "kaplan_wall_scrape",
                "kaplan_strikes_saturated")
 
 
-def model_acceleration(truth, field, model, field_time_offset=-1.0):
+def model_acceleration(truth, field, model, field_time_offset=-RELEASE_S):
     """(N, 3) body-axes acceleration of the model at each truth state (NaN where the field
     cannot be sampled), the filter's prediction of the accelerometer less gravity and bias."""
     from sensorfish.estimation import navigation as nav
@@ -58,7 +60,7 @@ def jumps(name, threshold):
     truth = read_truth_csv(folder / "truth.csv")
     events = pd.read_csv(folder / "truth_events.csv", comment="#")
     field = load_field(REPO / "cfd_fields" / "kaplan.h5").to_flow_field()
-    released = truth.time_s >= 1.0  # after the pipe hold, as the filter starts
+    released = truth.time_s >= RELEASE_S  # as the filter starts
     acceleration = model_acceleration(truth, field, body_model(sensor_fish(), Fluid()))
     step = np.linalg.norm(np.diff(acceleration, axis=0), axis=1)
     keep = released[1:] & np.isfinite(step)
