@@ -3,15 +3,16 @@
     python benchmarks/acceleration_jumps.py --json
 
 The gridded fields are trilinear in velocity, so the velocity gradient, and with it the flow
-acceleration ``(grad V) V`` that the Froude-Krylov and added-mass forces read, is constant
-inside a cell and jumps at its faces. The tracker makes the truths with that field (``kaplan_cfd_error``'s
-with its error added) and the filter predicts the accelerometer with it, so both see the jumps; but where the filter's
-position is off by a few centimetres it crosses a face at another time than the truth did,
-and the epoch's innovation then holds a piece of the jump that no state explains
-(benchmarks/RESULTS.md, round 23). This script measures the jumps: for each Kaplan
-deployment of ``field_data/``, the body model's acceleration (``navigation.model_rates``:
-body-velocity rate plus ``w x v``, body axes, without gravity) along the truth, and its
-changes between consecutive truth samples (0.5 ms) away from the truth's strikes and scrapes.
+acceleration ``(grad V) V`` that the Froude-Krylov and added-mass forces read, is continuous
+inside a cell and jumps across its faces (each derivative is constant along its own axis). The
+tracker makes the truths with that field (``kaplan_cfd_error``'s with its error added) and the
+filter predicts the accelerometer with it, so both see the jumps; but where the filter's
+position is off by a few centimetres it crosses a face at another time than the truth did, and
+the epoch's innovation then holds a piece of the jump that no state explains
+(benchmarks/RESULTS.md, round 23). This script measures the jumps: for each Kaplan deployment
+of ``field_data/``, the body model's acceleration (``navigation.model_rates``: body-velocity
+rate plus ``w x v``, body axes, without gravity) along the truth, and its changes between
+consecutive truth samples (0.5 ms) away from the truth's strikes and scrapes.
 """
 
 from __future__ import annotations
