@@ -31,29 +31,9 @@ DEPLOYMENTS = ("kaplan_clean", "kaplan_cfd_error", "kaplan_strike", "kaplan_scra
                "kaplan_strikes_saturated")
 
 
-def model_acceleration(truth, field, model, field_time_offset=-RELEASE_S):
-    """(N, 3) body-axes acceleration of the model at each truth state (NaN where the field
-    cannot be sampled), the filter's prediction of the accelerometer less gravity and bias."""
-    from sensorfish.estimation import navigation as nav
-    from sensorfish.fields.base import FLOW_SIZE, STATUS_OK
-
-    state13, deriv, flow = np.empty(13), np.empty(13), np.empty(FLOW_SIZE)
-    pdot, udot = np.empty(3), np.empty(3)
-    out = np.full((len(truth.time_s), 3), np.nan)
-    nom = np.zeros(nav.NOM)
-    for j, t in enumerate(truth.time_s):
-        nom[nav.N_P:nav.N_P + 3] = truth.position[j]
-        nom[nav.N_E:nav.N_E + 4] = truth.quaternion[j]
-        nom[nav.N_V:nav.N_V + 3] = truth.velocity_body[j]
-        omega = np.ascontiguousarray(truth.omega_body[j], dtype=float)
-        if nav.model_rates(t + field_time_offset, nom, omega, model, field, state13, deriv, flow, pdot,
-                           udot) == STATUS_OK:
-            out[j] = udot + np.cross(omega, truth.velocity_body[j])
-    return out
-
-
 def jumps(name, threshold):
     from sensorfish.estimation import read_truth_csv
+    from sensorfish.estimation.navigation import model_acceleration_along
     from sensorfish.fields.native import load_field
     from sensorfish.physics.body import Fluid, body_model, sensor_fish
 
@@ -62,7 +42,9 @@ def jumps(name, threshold):
     events = pd.read_csv(folder / "truth_events.csv", comment="#")
     field = load_field(REPO / "cfd_fields" / "kaplan.h5").to_flow_field()
     released = truth.time_s >= RELEASE_S  # as the filter starts
-    acceleration = model_acceleration(truth, field, body_model(sensor_fish(), Fluid()))
+    acceleration = model_acceleration_along(truth.time_s, truth.position, truth.quaternion, truth.velocity_body,
+                                            truth.omega_body, body_model(sensor_fish(), Fluid()), field,
+                                            -RELEASE_S)
     step = np.linalg.norm(np.diff(acceleration, axis=0), axis=1)
     keep = released[1:] & np.isfinite(step)
     for _, event in events.iterrows():
