@@ -10,9 +10,9 @@ filter predicts the accelerometer with it, so both see the jumps; but where the 
 position is off by a few centimetres it crosses a face at another time than the truth did, and
 the epoch's innovation then holds a piece of the jump that no state explains
 (benchmarks/RESULTS.md, round 23). This script measures the jumps: for each Kaplan deployment
-of ``field_data/``, the body model's acceleration (``navigation.model_rates``: body-velocity
-rate plus ``w x v``, body axes, without gravity) along the truth, and its changes between
-consecutive truth samples (0.5 ms) away from the truth's strikes and scrapes.
+of ``field_data/``, the inertial acceleration the filter's model gives at the truth's states
+(``navigation.model_acceleration_along``), and its changes between consecutive truth samples
+(0.5 ms) away from the truth's strikes and scrapes.
 """
 
 from __future__ import annotations
@@ -31,20 +31,16 @@ DEPLOYMENTS = ("kaplan_clean", "kaplan_cfd_error", "kaplan_strike", "kaplan_scra
                "kaplan_strikes_saturated")
 
 
-def jumps(name, threshold):
+def jumps(name, field, model, threshold):
     from sensorfish.estimation import read_truth_csv
     from sensorfish.estimation.navigation import model_acceleration_along
-    from sensorfish.fields.native import load_field
-    from sensorfish.physics.body import Fluid, body_model, sensor_fish
 
     folder = REPO / "field_data" / name
     truth = read_truth_csv(folder / "truth.csv")
     events = pd.read_csv(folder / "truth_events.csv", comment="#")
-    field = load_field(REPO / "cfd_fields" / "kaplan.h5").to_flow_field()
     released = truth.time_s >= RELEASE_S  # as the filter starts
     acceleration = model_acceleration_along(truth.time_s, truth.position, truth.quaternion, truth.velocity_body,
-                                            truth.omega_body, body_model(sensor_fish(), Fluid()), field,
-                                            -RELEASE_S)
+                                            truth.omega_body, model, field, -RELEASE_S)
     step = np.linalg.norm(np.diff(acceleration, axis=0), axis=1)
     keep = released[1:] & np.isfinite(step)
     for _, event in events.iterrows():
@@ -62,7 +58,12 @@ def main(argv=None):
     parser.add_argument("--json", action="store_true")
     parser.add_argument("--threshold", type=float, default=20.0, help="m/s^2 between consecutive truth samples")
     args = parser.parse_args(argv)
-    rows = [jumps(name, args.threshold) for name in DEPLOYMENTS]
+    from sensorfish.fields.native import load_field
+    from sensorfish.physics.body import Fluid, body_model, sensor_fish
+
+    field = load_field(REPO / "cfd_fields" / "kaplan.h5").to_flow_field()
+    model = body_model(sensor_fish(), Fluid())
+    rows = [jumps(name, field, model, args.threshold) for name in DEPLOYMENTS]
     if args.json:
         print(json.dumps(rows, indent=1))
     else:

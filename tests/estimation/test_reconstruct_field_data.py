@@ -122,25 +122,23 @@ def test_the_magnetometer_scale_factors_are_calibrated_in_flight(name, request):
 
 @pytest.mark.parametrize("name", ("kaplan_clean", "kaplan_strike"))
 def test_the_filter_model_moves_as_the_truth_moved(name):
-    """The filter's process model at the truth's own states gives the truth's acceleration: the
-    tracker and the filter read the same field on the same clock, frames and quaternions.
-    Measured: median |model - truth| 1e-4 and 2e-4 m/s^2 against a median acceleration of
-    2 m/s^2 (the truth's a central difference of its velocity at 0.5 ms, off by half a step
-    where it straddles a cell face, where the trilinear field's acceleration jumps: 14 % of the
-    samples beyond 0.05 m/s^2, benchmarks/RESULTS.md round 23); with the field's clock one second
-    off (the runner at another phase) 0.39 and 0.36."""
+    """The filter's process model at the truth's own states gives the truth's inertial
+    acceleration: the tracker and the filter read the same field on the same clock, frames and
+    quaternions. Measured: median |model - truth| 6e-5 and 1.7e-4 m/s^2 against a median
+    acceleration of 2 m/s^2 (the truth's a central difference of its velocity at 0.5 ms, off by
+    half a step where it straddles a cell face, where the trilinear field's acceleration jumps:
+    14 and 15 % of the samples beyond 0.05 m/s^2, benchmarks/RESULTS.md round 23); with the
+    field's clock one second off (the runner at another phase) 0.39 and 0.36."""
     from sensorfish.estimation.navigation import model_acceleration_along
     from sensorfish.physics.body import Fluid, body_model, sensor_fish
-    from sensorfish.physics.rotation import rotation_matrix
 
     truth = read_truth_csv(REPO / "field_data" / name / "truth.csv")
     field = load_field(REPO / "cfd_fields" / "kaplan.h5").to_flow_field()
     model = body_model(sensor_fish(), Fluid())
     inside = np.flatnonzero(truth.time_s >= 1.0)[1:-1]
     velocity = truth.velocity_inertial()
-    kinematic = np.array([rotation_matrix(np.ascontiguousarray(truth.quaternion[j]))
-                          @ ((velocity[j + 1] - velocity[j - 1]) / (truth.time_s[j + 1] - truth.time_s[j - 1]))
-                          for j in inside])
+    kinematic = ((velocity[inside + 1] - velocity[inside - 1])
+                 / (truth.time_s[inside + 1] - truth.time_s[inside - 1])[:, None])
 
     def median_error(field_time_offset):
         predicted = model_acceleration_along(truth.time_s[inside], truth.position[inside], truth.quaternion[inside],

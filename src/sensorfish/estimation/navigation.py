@@ -129,27 +129,6 @@ def model_rates(t, nom, omega, body, field, state13, deriv, flow, pdot, udot):
     return status
 
 
-
-def model_acceleration_along(time_s, position, quaternion, velocity_body, omega_body, body, field,
-                             field_time_offset=0.0):
-    """(N, 3) body-axes acceleration ``v' + w x v`` (m/s^2, without gravity) that the filter's
-    process model (:func:`model_rates`, no flow error) gives at each of the given states, e.g. a
-    truth's; NaN where the field cannot be sampled. ``time_s`` is on the recording's clock and
-    ``field_time_offset`` is the field's clock at its zero, as :func:`reconstruct` takes them."""
-    state13, deriv, flow = np.empty(13), np.empty(13), np.empty(FLOW_SIZE)
-    pdot, udot = np.empty(3), np.empty(3)
-    nom = np.zeros(NOM)
-    out = np.full((len(time_s), 3), np.nan)
-    for j in range(len(time_s)):
-        nom[N_P:N_P + 3] = position[j]
-        nom[N_E:N_E + 4] = quaternion[j]
-        nom[N_V:N_V + 3] = velocity_body[j]
-        omega = np.ascontiguousarray(omega_body[j], dtype=float)
-        if model_rates(time_s[j] + field_time_offset, nom, omega, body, field, state13, deriv, flow, pdot,
-                       udot) == STATUS_OK:
-            out[j] = udot + np.cross(omega, nom[N_V:N_V + 3])
-    return out
-
 @njit(cache=True)
 def specific_force(nom, omega, udot, lever, gravity, out):
     """Specific force at the accelerometer, body axes, without the angular-acceleration term.
@@ -222,6 +201,28 @@ def _inertial_acceleration(nom, omega, udot):
     a[1] = udot[1] + omega[2] * v[0] - omega[0] * v[2]
     a[2] = udot[2] + omega[0] * v[1] - omega[1] * v[0]
     return rotation_matrix(nom[N_E:N_E + 4]).T @ a
+
+
+def model_acceleration_along(time_s, position, quaternion, velocity_body, omega_body, body, field,
+                             field_time_offset=0.0):
+    """(N, 3) inertial acceleration (m/s^2) that the filter's process model gives at each of the
+    given states, e.g. a truth's: :func:`model_rates` (no flow error, no ``d``) through
+    :func:`_inertial_acceleration`; NaN where the field cannot be sampled. ``time_s`` is on the
+    recording's clock and ``field_time_offset`` is the field's clock at its zero, as
+    :func:`reconstruct` takes them."""
+    state13, deriv, flow = np.empty(13), np.empty(13), np.empty(FLOW_SIZE)
+    pdot, udot = np.empty(3), np.empty(3)
+    nom = np.zeros(NOM)
+    out = np.full((len(time_s), 3), np.nan)
+    for j in range(len(time_s)):
+        nom[N_P:N_P + 3] = position[j]
+        nom[N_E:N_E + 4] = quaternion[j]
+        nom[N_V:N_V + 3] = velocity_body[j]
+        omega = np.ascontiguousarray(omega_body[j], dtype=float)
+        if model_rates(time_s[j] + field_time_offset, nom, omega, body, field, state13, deriv, flow, pdot,
+                       udot) == STATUS_OK:
+            out[j] = _inertial_acceleration(nom, omega, udot)
+    return out
 
 
 @njit(cache=True)
