@@ -624,8 +624,9 @@ def fields_checks() -> list[Check]:
     rows.append(condition("smooth field, grids 9..65 per axis: observed order of values", "2",
                           fmt(np.round(value_orders, 2)), 1.8 < value_orders[-1] < 2.3, "last in 1.8..2.3",
                           "trilinear interpolation is 2nd order"))
-    rows.append(condition("same: observed order of gradients", ">= 1", fmt(np.round(gradient_orders, 2)),
-                          gradient_orders[-1] > 0.9, "last > 0.9", "derivative of the trilinear interpolant"))
+    rows.append(condition("same: observed order of gradients", "2", fmt(np.round(gradient_orders, 2)),
+                          1.8 < gradient_orders[-1] < 2.3, "last in 1.8..2.3",
+                          "trilinear interpolant of second-order nodal gradients"))
     from sensorfish.fields import synthetic
 
     spec = synthetic.KaplanSpec()

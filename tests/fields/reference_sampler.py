@@ -4,6 +4,9 @@ Test-only reference: ``tests/fields/test_sampler_reference.py`` checks that the 
 ``sample_grid_flow`` / ``sample_grid_solids`` give the same results (to 1e-12 relative) as
 this straightforward implementation (nodal three-point differences at every corner, small
 temporary arrays, the whole FlowField passed to each helper). Do not optimise this file.
+Changed once since it was frozen, with the sampler: the velocity gradient is the trilinear
+interpolant of the nodal gradients (continuous across cell faces), no longer the derivative of
+the trilinear velocity.
 """
 
 from __future__ import annotations
@@ -226,13 +229,17 @@ def _nodal_derivative(vel, s, node, c, d, axis):
 
 
 @njit(cache=True)
-def _hessian(field, s, cell, frac, h, hess):
-    """hess[c, d, l] = d2 V_c / dx_d dx_l from the interpolated nodal gradients (symmetrised)."""
+def _hessian(field, s, cell, frac, h, hess, grad):
+    """grad[c, d]: the trilinear interpolant of the nodal gradients dV_c/dx_d; hess[c, d, l] =
+    d2 V_c / dx_d dx_l, its derivative (symmetrised)."""
     axes = (field.x, field.y, field.z)
     vel = field.velocity
     raw = np.zeros((3, 3, 3))
     node = np.zeros(3, dtype=np.int64)
     fx, fy, fz = frac[0], frac[1], frac[2]
+    for c in range(3):
+        for d in range(3):
+            grad[c, d] = 0.0
     for a in range(2):
         wx = fx if a else 1.0 - fx
         dwx = (1.0 if a else -1.0) / h[0]
@@ -242,6 +249,7 @@ def _hessian(field, s, cell, frac, h, hess):
             for cc in range(2):
                 wz = fz if cc else 1.0 - fz
                 dwz = (1.0 if cc else -1.0) / h[2]
+                w = wx * wy * wz
                 node[0] = cell[0] + a
                 node[1] = cell[1] + b
                 node[2] = cell[2] + cc
@@ -251,6 +259,7 @@ def _hessian(field, s, cell, frac, h, hess):
                 for c in range(3):
                     for d in range(3):
                         g = _nodal_derivative(vel, s, node, c, d, axes[d])
+                        grad[c, d] += w * g
                         raw[c, d, 0] += dl0 * g
                         raw[c, d, 1] += dl1 * g
                         raw[c, d, 2] += dl2 * g
@@ -380,7 +389,7 @@ def sample_grid_flow(field, position, time, out):
     hs0 = np.empty((3, 3, 3))
     if not _trilinear_vector(field.velocity, s0, cell[0], cell[1], cell[2], frac, h, v0, g0):
         return STATUS_OUTSIDE
-    _hessian(field, s0, cell, frac, h, hs0)
+    _hessian(field, s0, cell, frac, h, hs0, g0)
     W = v0.copy()
     GW = g0.copy()
     HW = hs0.copy()
@@ -393,7 +402,7 @@ def sample_grid_flow(field, position, time, out):
         hs1 = np.empty((3, 3, 3))
         if not _trilinear_vector(field.velocity, s1, cell[0], cell[1], cell[2], frac, h, v1, g1):
             return STATUS_OUTSIDE
-        _hessian(field, s1, cell, frac, h, hs1)
+        _hessian(field, s1, cell, frac, h, hs1, g1)
         W = (1.0 - alpha) * v0 + alpha * v1
         GW = (1.0 - alpha) * g0 + alpha * g1
         HW = (1.0 - alpha) * hs0 + alpha * hs1

@@ -92,6 +92,59 @@ def test_quadratic_vorticity_gradient_exact_against_analytic_parabolic(rng):
     np.testing.assert_allclose(out[:, :3], expected[:, :3], atol=0.5)
 
 
+def _wavy(X, Y, Z, t):
+    return np.sin(1.3 * X) * np.cos(0.7 * Y) + Z * Y, np.cos(X + 0.5 * Z) * Y, np.sin(Y * Z) + 0.3 * X ** 2
+
+
+def test_gradient_is_the_interpolant_of_numpys_second_order_nodal_gradients(rng):
+    """An independent reference: np.gradient (second order inside and at the ends, any spacing)
+    at the nodes, interpolated by SciPy's RegularGridInterpolator."""
+    from scipy.interpolate import RegularGridInterpolator
+
+    field = from_function(X_AXIS, Y_AXIS, Z_AXIS, _wavy)
+    pts = random_points(rng, 300, field)
+    out, status = sample_flow_points(field.to_flow_field(), pts)
+    assert np.all(status == STATUS_OK)
+    velocity = field.velocity[0]
+    expected = np.empty((300, 3, 3))
+    for c in range(3):
+        nodal = np.gradient(velocity[..., c], X_AXIS, Y_AXIS, Z_AXIS, edge_order=2)
+        for d in range(3):
+            expected[:, c, d] = RegularGridInterpolator((X_AXIS, Y_AXIS, Z_AXIS), nodal[d])(pts)
+    np.testing.assert_allclose(out[:, FLOW_GRADIENT:FLOW_GRADIENT + 9], expected.reshape(300, 9), rtol=0,
+                               atol=1e-12)
+
+
+def test_gradient_and_flow_acceleration_are_continuous_across_cell_faces(rng):
+    """A body crossing a face sees no jump in (grad V) V (the derivative of the trilinear velocity
+    jumps there by O(h |V''|): 0.08-1.4 /s on this grid)."""
+    field = from_function(X_AXIS, Y_AXIS, Z_AXIS, _wavy)
+    ff = field.to_flow_field()
+    for axis, nodes in enumerate((X_AXIS, Y_AXIS, Z_AXIS)):
+        for face in nodes[1:-1]:
+            p = random_points(rng, 1, field)[0]
+            below, above = p.copy(), p.copy()
+            below[axis] = face - 1e-9
+            above[axis] = face + 1e-9
+            out, status = sample_flow_points(ff, np.array([below, above]))
+            assert np.all(status == STATUS_OK)
+            np.testing.assert_allclose(out[0, FLOW_GRADIENT:FLOW_GRADIENT + 9], out[1, FLOW_GRADIENT:FLOW_GRADIENT + 9],
+                                       rtol=0, atol=1e-6)
+
+
+def test_gradient_is_exact_for_quadratic_fields(rng):
+    def quadratic(X, Y, Z, t):
+        return 0.4 + 0.3 * X * Y - 0.2 * Z ** 2, 1.0 - 0.5 * X ** 2 + 0.1 * Y * Z, 0.2 * X + 0.7 * Y ** 2
+
+    field = from_function(X_AXIS, Y_AXIS, Z_AXIS, quadratic)
+    pts = random_points(rng, 200, field)
+    out, _ = sample_flow_points(field.to_flow_field(), pts)
+    X, Y, Z = pts.T
+    zero = 0 * X
+    exact = np.stack([0.3 * Y, 0.3 * X, -0.4 * Z, -X, 0.1 * Z, 0.1 * Y, 0.2 + zero, 1.4 * Y, zero], axis=-1)
+    np.testing.assert_allclose(out[:, FLOW_GRADIENT:FLOW_GRADIENT + 9], exact, rtol=0, atol=1e-11)
+
+
 def _errors(n, pts):
     def smooth(X, Y, Z, t):
         return np.sin(X) * np.cos(Y), np.cos(X + Z), np.sin(Y * Z) + X * Y
@@ -109,13 +162,15 @@ def _errors(n, pts):
     return (np.max(np.abs(out[:, :3] - u_exact)), np.max(np.abs(out[:, 3:12] - grad_exact)))
 
 
-def test_second_order_convergence_of_values_first_of_gradients(rng):
+def test_second_order_convergence_of_values_and_gradients(rng):
+    """Both second order on a stretched grid (the derivative of the trilinear velocity, the
+    gradient before the nodal interpolant, was first order)."""
     pts = rng.uniform(0.05, 1.95, (400, 3))
     errs = [_errors(n, pts) for n in (9, 17, 33, 65)]
     value_orders = [np.log2(errs[i][0] / errs[i + 1][0]) for i in range(3)]
     grad_orders = [np.log2(errs[i][1] / errs[i + 1][1]) for i in range(3)]
     assert 1.8 < value_orders[-1] < 2.3, value_orders
-    assert grad_orders[-1] > 0.9, grad_orders
+    assert 1.8 < grad_orders[-1] < 2.3, grad_orders
 
 
 def test_time_interpolation_and_periodic_wrap():
@@ -193,26 +248,25 @@ def _rotating_field(n=41):
                                              reference_time=0.4))
 
 
-def test_rotating_frame_against_finite_differences(rng):
+def test_rotating_frame_against_the_exact_field(rng):
+    """The gradient is exact for this quadratic relative field (the interpolated nodal gradients
+    are); dV/dt = R [w x W - (dW/dxi)(w x xi)] then carries only the trilinear value's error."""
     ff = _rotating_field().to_flow_field()
-    h = 1e-6
+    h = 1e-5
     for _ in range(10):
         x = rng.uniform(-0.5, 0.5, 3)
         t = rng.uniform(0, 3)
         out, status = sample_flow_points(ff, x, t)
         assert status[0] == STATUS_OK
-        # value matches the independent transformation to interpolation accuracy
         np.testing.assert_allclose(out[0, :3], absolute_exact(x, t), atol=3e-3)
-        # the gradient and dV/dt are the exact derivatives of the sampled (interpolated) field
-        grad_fd = np.empty((3, 3))
+        grad_exact = np.empty((3, 3))
         for j in range(3):
             e = np.zeros(3)
             e[j] = h
-            grad_fd[:, j] = (sample_flow_points(ff, x + e, t)[0][0, :3]
-                             - sample_flow_points(ff, x - e, t)[0][0, :3]) / (2 * h)
-        np.testing.assert_allclose(out[0, 3:12].reshape(3, 3), grad_fd, atol=2e-6)
-        dvdt_fd = (sample_flow_points(ff, x, t + h)[0][0, :3] - sample_flow_points(ff, x, t - h)[0][0, :3]) / (2 * h)
-        np.testing.assert_allclose(out[0, FLOW_DVDT:FLOW_DVDT + 3], dvdt_fd, atol=2e-6)
+            grad_exact[:, j] = (absolute_exact(x + e, t) - absolute_exact(x - e, t)) / (2 * h)
+        np.testing.assert_allclose(out[0, 3:12].reshape(3, 3), grad_exact, atol=1e-8)
+        dvdt_exact = (absolute_exact(x, t + h) - absolute_exact(x, t - h)) / (2 * h)
+        np.testing.assert_allclose(out[0, FLOW_DVDT:FLOW_DVDT + 3], dvdt_exact, atol=OMEGA * 3e-3)
 
 
 def _vorticity_exact(x, t, h=1e-4):
@@ -225,16 +279,19 @@ def _vorticity_exact(x, t, h=1e-4):
 
 
 def test_rotating_frame_vorticity_gradient_and_rate_against_exact_field(rng):
-    """Vorticity gradient exact (quadratic field); d(omega)/dt converges at first order.
+    """Vorticity gradient and d(omega)/dt exact for a quadratic field; dV/dt second order.
 
-    d(omega)/dt carries w x omega_W, and omega_W comes from the trilinear gradient.
+    d(omega)/dt carries w x omega_W, omega_W from the interpolated nodal gradients (exact here;
+    with the derivative of the trilinear velocity it had converged at first order). dV/dt carries
+    w x W, so the trilinear value's second-order error.
     """
     h = 1e-3
     pts = [(rng.uniform(-0.5, 0.5, 3), rng.uniform(0, 3)) for _ in range(5)]
     rate_errors = []
+    dvdt_errors = []
     for n in (31, 61):
         ff = _rotating_field(n).to_flow_field()
-        worst = 0.0
+        worst = worst_dvdt = 0.0
         for x, t in pts:
             out, _ = sample_flow_points(ff, x, t)
             vg = np.empty((3, 3))
@@ -246,9 +303,13 @@ def test_rotating_frame_vorticity_gradient_and_rate_against_exact_field(rng):
                                        vg, atol=1e-5)
             dom = (_vorticity_exact(x, t + h) - _vorticity_exact(x, t - h)) / (2 * h)
             worst = max(worst, np.max(np.abs(out[0, FLOW_DVORTICITY_DT:FLOW_DVORTICITY_DT + 3] - dom)))
+            dvdt = (absolute_exact(x, t + 1e-5) - absolute_exact(x, t - 1e-5)) / 2e-5
+            worst_dvdt = max(worst_dvdt, np.max(np.abs(out[0, FLOW_DVDT:FLOW_DVDT + 3] - dvdt)))
         rate_errors.append(worst)
-    assert rate_errors[1] < 0.05
-    assert rate_errors[0] / rate_errors[1] > 1.6, rate_errors
+        dvdt_errors.append(worst_dvdt)
+    # the finite difference of the exact vorticity (step 1e-3) limits the comparison
+    assert max(rate_errors) < 1e-5, rate_errors
+    assert 3.5 < dvdt_errors[0] / dvdt_errors[1] < 4.5, dvdt_errors
 
 
 def test_rotating_frame_of_uniform_axial_flow_is_uniform_and_steady(rng):

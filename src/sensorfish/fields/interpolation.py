@@ -3,19 +3,21 @@
 Interpolation (all on a rectilinear grid, uniform or non-uniform per axis):
 
 * values: trilinear in the cell containing the point;
-* velocity gradient: the exact derivative of that trilinear interpolant, so values and
-  gradient are consistent (both exact for a linear field on any rectilinear grid);
-* second derivatives (for the vorticity gradient): the derivative of the trilinear
-  interpolant of *nodal* gradients, each nodal gradient a three-point finite difference
-  that is exact for quadratics on non-uniform axes (one-sided at the ends or next to a
-  node without data). The trilinear interpolant's own Hessian has only mixed terms
-  (d2/dx2 = 0 inside a cell), so it would report no vorticity gradient for a parabolic
-  profile; the nodal-gradient form is exact for quadratic fields and second-order
-  accurate otherwise. The Hessian is symmetrised in its two derivative indices. The nodal
-  gradients are precomputed once per field (:func:`nodal_gradients`, 9 float64 per node
-  and snapshot) when they fit ``NODAL_GRADIENT_BUDGET_BYTES``, else formed at each sample
-  from the same expressions (the same bits either way): forming them is most of the
-  cost of a full sample;
+* velocity gradient: the trilinear interpolant of *nodal* gradients, each a three-point
+  finite difference that is exact for quadratics on non-uniform axes (one-sided at the ends
+  or next to a node without data). So the gradient, and with it the flow acceleration
+  ``dV/dt + (grad V) V`` that the added-mass and Froude-Krylov forces read, is continuous
+  across cell faces and second-order accurate. The derivative of the trilinear velocity
+  itself is first order and jumps at every face (each derivative is constant along its own
+  axis): a body crossing a face saw a step in its fluid acceleration, tens of m/s^2 in the
+  Kaplan runner, and a filter a few centimetres off saw it at another time. Values and
+  gradient are both exact for a linear field, the gradient also for a quadratic one;
+* second derivatives (for the vorticity gradient): the exact derivative of that gradient
+  interpolant, symmetrised in its two derivative indices (the trilinear velocity's own
+  Hessian has only mixed terms, d2/dx2 = 0 inside a cell). The nodal gradients are
+  precomputed once per field (:func:`nodal_gradients`, 9 float64 per node and snapshot)
+  when they fit ``NODAL_GRADIENT_BUDGET_BYTES``, else formed at each sample from the same
+  expressions (the same bits either way; forming them is then most of a sample's cost);
 * time: linear between snapshots (``dV/dt`` is the slope of that interpolant) with an
   optional periodic wrap from the last snapshot back to the first plus one period.
 
@@ -347,56 +349,86 @@ def _nodal_derivative(vel, s, i, j, k, c, d, m, axis, cf):
 
 
 @njit(**_JIT)
-def _raw_hessian(vel, nodal, s, i, j, k, xs, ys, zs, fx, fy, fz, dx0, dx1, dy0, dy1, dz0, dz1, sx, sy, sz, raw):
-    """raw[9 c + 3 d + l] = d/dx_l of the trilinear interpolant of the nodal dV_c/dx_d.
+def _nodal_entry(vel, nodal, s, ii, jj, kk, c, d, m, axis, cf):
+    """dV_c/dx_d at node (ii, jj, kk) (index ``m`` along ``d``): precomputed, or formed here."""
+    if nodal.shape[0] > 0:
+        return nodal[s, ii, jj, kk, 3 * c + d]
+    return _nodal_derivative(vel, s, ii, jj, kk, c, d, m, axis, cf)
 
-    The derivative of the trilinear interpolant of the nodal gradients (module docstring),
-    accumulated corner by corner as the reference loops do; ``nodal`` holds them
-    precomputed (:func:`nodal_gradients`) or is empty, and they are formed here.
+
+@njit(**_JIT)
+def _accumulate3(raw, at, l0, l1, l2, g):
+    raw[at] += l0 * g
+    raw[at + 1] += l1 * g
+    raw[at + 2] += l2 * g
+
+
+@njit(**_JIT)
+def _nodal_interpolant(vel, nodal, s, i, j, k, xs, ys, zs, fx, fy, fz, dx0, dx1, dy0, dy1, dz0, dz1, sx, sy, sz,
+                       hessian, raw):
+    """The velocity gradient of snapshot ``s``, row-major 9-tuple: the trilinear interpolant of
+    the nodal gradients (module docstring); with ``hessian`` also its exact derivative,
+    ``raw[9 c + 3 d + l] = d/dx_l`` of the interpolated dV_c/dx_d.
+
+    Accumulated corner by corner in the same order with or without ``hessian``, so the
+    gradient has the same bits either way; ``nodal`` holds the nodal gradients precomputed
+    (:func:`nodal_gradients`) or is empty, and they are formed here.
     """
-    precomputed = nodal.shape[0] > 0
     xlo, xhi = sx
     ylo, yhi = sy
     zlo, zhi = sz
-    for m in range(27):
-        raw[m] = 0.0
+    if hessian:
+        for m in range(27):
+            raw[m] = 0.0
+    g00 = g01 = g02 = g10 = g11 = g12 = g20 = g21 = g22 = 0.0
     for a in range(2):
         wx = fx if a else 1.0 - fx
         dwx = dx1 if a else dx0
+        cx = xhi if a else xlo
         for b in range(2):
             wy = fy if b else 1.0 - fy
             dwy = dy1 if b else dy0
+            cy = yhi if b else ylo
             for e in range(2):
                 wz = fz if e else 1.0 - fz
                 dwz = dz1 if e else dz0
-                l0 = dwx * wy * wz
-                l1 = wx * dwy * wz
-                l2 = wx * wy * dwz
+                cz = zhi if e else zlo
+                weight = wx * wy * wz
                 ii = i + a
                 jj = j + b
                 kk = k + e
-                for c in range(3):
-                    if precomputed:
-                        g = nodal[s, ii, jj, kk, 3 * c]
-                    else:
-                        g = _nodal_derivative(vel, s, ii, jj, kk, c, 0, ii, xs, xhi if a else xlo)
-                    raw[9 * c] += l0 * g
-                    raw[9 * c + 1] += l1 * g
-                    raw[9 * c + 2] += l2 * g
-                    if precomputed:
-                        g = nodal[s, ii, jj, kk, 3 * c + 1]
-                    else:
-                        g = _nodal_derivative(vel, s, ii, jj, kk, c, 1, jj, ys, yhi if b else ylo)
-                    raw[9 * c + 3] += l0 * g
-                    raw[9 * c + 4] += l1 * g
-                    raw[9 * c + 5] += l2 * g
-                    if precomputed:
-                        g = nodal[s, ii, jj, kk, 3 * c + 2]
-                    else:
-                        g = _nodal_derivative(vel, s, ii, jj, kk, c, 2, kk, zs, zhi if e else zlo)
-                    raw[9 * c + 6] += l0 * g
-                    raw[9 * c + 7] += l1 * g
-                    raw[9 * c + 8] += l2 * g
+                n00 = _nodal_entry(vel, nodal, s, ii, jj, kk, 0, 0, ii, xs, cx)
+                n01 = _nodal_entry(vel, nodal, s, ii, jj, kk, 0, 1, jj, ys, cy)
+                n02 = _nodal_entry(vel, nodal, s, ii, jj, kk, 0, 2, kk, zs, cz)
+                n10 = _nodal_entry(vel, nodal, s, ii, jj, kk, 1, 0, ii, xs, cx)
+                n11 = _nodal_entry(vel, nodal, s, ii, jj, kk, 1, 1, jj, ys, cy)
+                n12 = _nodal_entry(vel, nodal, s, ii, jj, kk, 1, 2, kk, zs, cz)
+                n20 = _nodal_entry(vel, nodal, s, ii, jj, kk, 2, 0, ii, xs, cx)
+                n21 = _nodal_entry(vel, nodal, s, ii, jj, kk, 2, 1, jj, ys, cy)
+                n22 = _nodal_entry(vel, nodal, s, ii, jj, kk, 2, 2, kk, zs, cz)
+                g00 += weight * n00
+                g01 += weight * n01
+                g02 += weight * n02
+                g10 += weight * n10
+                g11 += weight * n11
+                g12 += weight * n12
+                g20 += weight * n20
+                g21 += weight * n21
+                g22 += weight * n22
+                if hessian:
+                    l0 = dwx * wy * wz
+                    l1 = wx * dwy * wz
+                    l2 = wx * wy * dwz
+                    _accumulate3(raw, 0, l0, l1, l2, n00)
+                    _accumulate3(raw, 3, l0, l1, l2, n01)
+                    _accumulate3(raw, 6, l0, l1, l2, n02)
+                    _accumulate3(raw, 9, l0, l1, l2, n10)
+                    _accumulate3(raw, 12, l0, l1, l2, n11)
+                    _accumulate3(raw, 15, l0, l1, l2, n12)
+                    _accumulate3(raw, 18, l0, l1, l2, n20)
+                    _accumulate3(raw, 21, l0, l1, l2, n21)
+                    _accumulate3(raw, 24, l0, l1, l2, n22)
+    return (g00, g01, g02, g10, g11, g12, g20, g21, g22)
 
 
 NODAL_GRADIENT_BUDGET_BYTES = 1 << 30  # above this the nodal gradients are formed at each sample
@@ -448,18 +480,13 @@ def _hessian_parts(raw):
 
 
 @njit(**_JIT)
-def _trilinear_velocity(vel, s, i, j, k, w, gx, gy, gz):
-    """(ok, velocity 3-tuple, gradient row-major 9-tuple) of snapshot ``s``; ok is False
-    when a corner holds no data."""
+def _trilinear_velocity(vel, s, i, j, k, w):
+    """(ok, velocity 3-tuple) of snapshot ``s``; ok is False when a corner holds no data."""
     v0 = _corners5(vel, s, i, j, k, 0)
     v1 = _corners5(vel, s, i, j, k, 1)
     v2 = _corners5(vel, s, i, j, k, 2)
     ok = _finite8(v0) and _finite8(v1) and _finite8(v2)
-    value = (_dot8(w, v0), _dot8(w, v1), _dot8(w, v2))
-    grad = (_dot8(gx, v0), _dot8(gy, v0), _dot8(gz, v0),
-            _dot8(gx, v1), _dot8(gy, v1), _dot8(gz, v1),
-            _dot8(gx, v2), _dot8(gy, v2), _dot8(gz, v2))
-    return ok, value, grad
+    return ok, (_dot8(w, v0), _dot8(w, v1), _dot8(w, v2))
 
 
 @njit(**_SCALAR_JIT)
@@ -615,7 +642,7 @@ def _grid_flow_slots(params, xs, ys, zs, times, vel, nodal, pressure, tke, dissi
     dx0, dx1 = -1.0 / hx, 1.0 / hx
     dy0, dy1 = -1.0 / hy, 1.0 / hy
     dz0, dz1 = -1.0 / hz, 1.0 / hz
-    w, gx, gy, gz = _corner_weights(fx, fy, fz, dx0, dx1, dy0, dy1, dz0, dz1)
+    w = _corner_weights(fx, fy, fz, dx0, dx1, dy0, dy1, dz0, dz1)[0]
     if params[P_HAS_SOLIDS] != 0.0:
         if _dot8(w, _corners3(sdf, i, j, k)) < 0.0:
             _fill_nan(out, FLOW_SIZE)
@@ -628,7 +655,7 @@ def _grid_flow_slots(params, xs, ys, zs, times, vel, nodal, pressure, tke, dissi
     sx = (nan3, nan3)
     sy = (nan3, nan3)
     sz = (nan3, nan3)
-    if second:
+    if nodal.shape[0] == 0:
         sx = _central_coefficients(xs, i)
         sy = _central_coefficients(ys, j)
         sz = _central_coefficients(zs, k)
@@ -639,15 +666,15 @@ def _grid_flow_slots(params, xs, ys, zs, times, vel, nodal, pressure, tke, dissi
     W1, G1, k0, k1, k2 = nan3, nan9, nan6, nan6, nan6
     for q in range(1 if times.shape[0] == 1 else 2):
         s = s0 if q == 0 else s1
-        ok, value, grad = _trilinear_velocity(vel, s, i, j, k, w, gx, gy, gz)
+        ok, value = _trilinear_velocity(vel, s, i, j, k, w)
         if not ok:
             _fill_nan(out, FLOW_SIZE)
             return STATUS_OUTSIDE
+        # with ``second``, ``out`` is scratch for the 27 second derivatives until the results are written
+        grad = _nodal_interpolant(vel, nodal, s, i, j, k, xs, ys, zs, fx, fy, fz, dx0, dx1, dy0, dy1, dz0, dz1,
+                                  sx, sy, sz, second, out)
         parts = (nan6, nan6, nan6)
         if second:
-            # ``out`` is scratch for the 27 second derivatives until the results are written
-            _raw_hessian(vel, nodal, s, i, j, k, xs, ys, zs, fx, fy, fz, dx0, dx1, dy0, dy1, dz0, dz1, sx, sy, sz,
-                         out)
             parts = _hessian_parts(out)
         if q == 0:
             W, G = value, grad
@@ -697,10 +724,11 @@ def _grid_flow(params, xs, ys, zs, times, vel, nodal, pressure, tke, dissipation
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
-def _grid_flow_first_order(params, xs, ys, zs, times, vel, pressure, tke, dissipation, sdf, px, py, pz, time, out):
+def _grid_flow_first_order(params, xs, ys, zs, times, vel, nodal, pressure, tke, dissipation, sdf, px, py, pz, time,
+                           out):
     """:func:`sample_grid_flow` without the second-derivative slots (NaN there)."""
-    return _grid_flow_slots(params, xs, ys, zs, times, vel, NO_NODAL_GRADIENTS, pressure, tke, dissipation, sdf, px,
-                            py, pz, time, out, False)
+    return _grid_flow_slots(params, xs, ys, zs, times, vel, nodal, pressure, tke, dissipation, sdf, px, py, pz, time,
+                            out, False)
 
 
 @njit(cache=True, inline="always")
@@ -722,7 +750,7 @@ def sample_grid_flow_first_order(field, position, time, out):
     are bit-identical to ``sample_grid_flow``'s.
     """
     return _grid_flow_first_order(field.params, field.x, field.y, field.z, field.times, field.velocity,
-                                  field.pressure, field.tke, field.dissipation, field.sdf,
+                                  field.nodal_gradient, field.pressure, field.tke, field.dissipation, field.sdf,
                                   position[0], position[1], position[2], time, out)
 
 
@@ -877,8 +905,9 @@ def _trilinear_component(vel, i, j, k, c, fx, fy, fz):
 
 
 @njit(cache=True, inline="always")
-def _velocity_gradient_point(xs, ys, zs, uniform, vel, px, py, pz, p, velocity_out, gradient_out):
-    """Allocation-free trilinear velocity and gradient at one point (snapshot 0); False if no data."""
+def _velocity_gradient_point(xs, ys, zs, uniform, vel, nodal, px, py, pz, p, velocity_out, gradient_out):
+    """Allocation-free velocity and gradient at one point (snapshot 0), the values of
+    :func:`sample_grid_flow`'s; False if no data."""
     i, fx = find_cell(xs, uniform[0], px)
     if i < 0:
         return False
@@ -888,23 +917,26 @@ def _velocity_gradient_point(xs, ys, zs, uniform, vel, px, py, pz, p, velocity_o
     k, fz = find_cell(zs, uniform[2], pz)
     if k < 0:
         return False
-    ihx = 1.0 / (xs[i + 1] - xs[i])
-    ihy = 1.0 / (ys[j + 1] - ys[j])
-    ihz = 1.0 / (zs[k + 1] - zs[k])
     for c in range(3):
-        v = _corner_values(vel, i, j, k, c)
-        a00, a10, b00, b10, face0, face1 = _bilinear_faces(v, fy, fz)
-        value = face0 + fx * (face1 - face0)
+        faces = _bilinear_faces(_corner_values(vel, i, j, k, c), fy, fz)
+        value = faces[4] + fx * (faces[5] - faces[4])
         if not np.isfinite(value):
             return False
-        dy0 = a10 - a00
-        dy1 = b10 - b00
-        dz0 = (v[4] - v[0]) + fy * ((v[6] - v[2]) - (v[4] - v[0]))
-        dz1 = (v[5] - v[1]) + fy * ((v[7] - v[3]) - (v[5] - v[1]))
         velocity_out[p, c] = value
-        gradient_out[p, c, 0] = (face1 - face0) * ihx
-        gradient_out[p, c, 1] = (dy0 + fx * (dy1 - dy0)) * ihy
-        gradient_out[p, c, 2] = (dz0 + fx * (dz1 - dz0)) * ihz
+    nan3 = (np.nan, np.nan, np.nan)
+    sx = (nan3, nan3)
+    sy = (nan3, nan3)
+    sz = (nan3, nan3)
+    if nodal.shape[0] == 0:
+        sx = _central_coefficients(xs, i)
+        sy = _central_coefficients(ys, j)
+        sz = _central_coefficients(zs, k)
+    # no Hessian: the scratch argument (a row of the output) is not written
+    g = _nodal_interpolant(vel, nodal, 0, i, j, k, xs, ys, zs, fx, fy, fz, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+                           sx, sy, sz, False, gradient_out[p, 0])
+    for c in range(3):
+        for d in range(3):
+            gradient_out[p, c, d] = g[3 * c + d]
     return True
 
 
@@ -953,14 +985,14 @@ def velocity_and_gradient(field, points, velocity_out, gradient_out):
     """
     n = points.shape[0]
     order = locality_order(field, points)
-    xs, ys, zs, vel = field.x, field.y, field.z, field.velocity
+    xs, ys, zs, vel, nodal = field.x, field.y, field.z, field.velocity, field.nodal_gradient
     uniform = (field.params[P_UNIFORM] != 0.0, field.params[P_UNIFORM + 1] != 0.0,
                field.params[P_UNIFORM + 2] != 0.0)
     bad = 0
     for q in prange(n):
         p = order[q]
-        if not _velocity_gradient_point(xs, ys, zs, uniform, vel, points[p, 0], points[p, 1], points[p, 2], p,
-                                        velocity_out, gradient_out):
+        if not _velocity_gradient_point(xs, ys, zs, uniform, vel, nodal, points[p, 0], points[p, 1], points[p, 2],
+                                        p, velocity_out, gradient_out):
             bad += 1
             for c in range(3):
                 velocity_out[p, c] = np.nan

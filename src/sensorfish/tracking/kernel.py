@@ -265,20 +265,21 @@ def _passive_derivative(flow, eddy, deriv):
 
 
 @njit(**_HOT)
-def _first_order_members(kind, params, xs, ys, zs, times, vel, pressure, tke, dissipation, sdf, position, t, out):
+def _first_order_members(kind, params, xs, ys, zs, times, vel, nodal, pressure, tke, dissipation, sdf, position, t,
+                         out):
     """``sample_flow_first_order`` on the unpacked members of the field."""
     if kind < KIND_GRID:
         return sample_analytic(kind, params, position, t, out)
-    return _grid_flow_first_order(params, xs, ys, zs, times, vel, pressure, tke, dissipation, sdf,
+    return _grid_flow_first_order(params, xs, ys, zs, times, vel, nodal, pressure, tke, dissipation, sdf,
                                   position[0], position[1], position[2], t, out)
 
 
 @njit(**_HOT)
-def _stage_velocity(kind, params, xs, ys, zs, times, vel, pressure, tke, dissipation, sdf, position, t, frame, flow,
-                    out):
+def _stage_velocity(kind, params, xs, ys, zs, times, vel, nodal, pressure, tke, dissipation, sdf, position, t, frame,
+                    flow, out):
     """:func:`flow_velocity` on the unpacked field members."""
     if kind < KIND_GRID or times.shape[0] > 1:
-        status = _first_order_members(kind, params, xs, ys, zs, times, vel, pressure, tke, dissipation, sdf,
+        status = _first_order_members(kind, params, xs, ys, zs, times, vel, nodal, pressure, tke, dissipation, sdf,
                                       position, t, flow)
         for i in range(3):
             out[i] = flow[i]
@@ -298,7 +299,8 @@ def flow_velocity(field, position, t, frame, flow, out):
     calls; the two mid-step stages of RK4 share one.
     """
     return _stage_velocity(field.kind, field.params, field.x, field.y, field.z, field.times, field.velocity,
-                           field.pressure, field.tke, field.dissipation, field.sdf, position, t, frame, flow, out)
+                           field.nodal_gradient, field.pressure, field.tke, field.dissipation, field.sdf, position, t,
+                           frame, flow, out)
 
 
 @njit(**_HOT)
@@ -344,8 +346,8 @@ def _tracer_stage_finish(eddy, deriv):
 
 
 @njit(cache=True, _nrt=False)
-def _tracer_rk4(kind, params, xs, ys, zs, times, vel, pressure, tke, dissipation, sdf, t, state, h, k1, eddy, frame,
-                stages, tmp, new, flow, flow_next):
+def _tracer_rk4(kind, params, xs, ys, zs, times, vel, nodal, pressure, tke, dissipation, sdf, t, state, h, k1, eddy,
+                frame, stages, tmp, new, flow, flow_next):
     """One RK4 step of a passive tracer from ``state`` (derivative ``k1``) into ``new``; returns a status.
 
     :func:`_rk4` with :func:`_tracer_stage` followed by the end-of-step sample
@@ -360,8 +362,8 @@ def _tracer_rk4(kind, params, xs, ys, zs, times, vel, pressure, tke, dissipation
         a = RK4_STAGE[s]
         for i in range(STATE_SIZE):
             tmp[i] = state[i] + a * h * previous[i]
-        st = _stage_velocity(kind, params, xs, ys, zs, times, vel, pressure, tke, dissipation, sdf, tmp[0:3], t + a * h,
-                             frame, flow, stages[s])
+        st = _stage_velocity(kind, params, xs, ys, zs, times, vel, nodal, pressure, tke, dissipation, sdf, tmp[0:3],
+                             t + a * h, frame, flow, stages[s])
         if st != STATUS_OK:
             return st
         _tracer_stage_finish(eddy, stages[s])
@@ -369,7 +371,7 @@ def _tracer_rk4(kind, params, xs, ys, zs, times, vel, pressure, tke, dissipation
     k2, k3, k4 = stages[1], stages[2], stages[3]
     for i in range(STATE_SIZE):
         new[i] = state[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
-    return _first_order_members(kind, params, xs, ys, zs, times, vel, pressure, tke, dissipation, sdf, new[0:3],
+    return _first_order_members(kind, params, xs, ys, zs, times, vel, nodal, pressure, tke, dissipation, sdf, new[0:3],
                                 t + h, flow_next)
 
 
@@ -528,8 +530,9 @@ def track_particle(body, field, state0, t0, rng, params, outlets, probes, summar
     sensor = params[K_SENSOR:K_SENSOR + 3]
     # the field's members, unpacked once for the reference-count-free tracer step
     f_kind, f_params, f_x, f_y, f_z, f_times = field.kind, field.params, field.x, field.y, field.z, field.times
-    f_velocity, f_pressure, f_tke, f_dissipation, f_sdf = (field.velocity, field.pressure, field.tke,
-                                                           field.dissipation, field.sdf)
+    f_velocity, f_nodal, f_pressure, f_tke, f_dissipation, f_sdf = (field.velocity, field.nodal_gradient,
+                                                                    field.pressure, field.tke, field.dissipation,
+                                                                    field.sdf)
 
     state = state0.copy()
     new = np.empty(STATE_SIZE)
@@ -807,7 +810,7 @@ def track_particle(body, field, state0, t0, rng, params, outlets, probes, summar
                         elif factor < 1.0:
                             h_adapt = min(h_adapt, h * factor)
             elif passive:
-                st = _tracer_rk4(f_kind, f_params, f_x, f_y, f_z, f_times, f_velocity, f_pressure, f_tke,
+                st = _tracer_rk4(f_kind, f_params, f_x, f_y, f_z, f_times, f_velocity, f_nodal, f_pressure, f_tke,
                                  f_dissipation, f_sdf, t, state, h, k1, eddy, frame, stages, tmp, new, flow_stage,
                                  flow_next)
             else:
