@@ -42,7 +42,8 @@ def jumps(name, field, model, threshold):
     acceleration = model_acceleration_along(truth.time_s, truth.position, truth.quaternion, truth.velocity_body,
                                             truth.omega_body, model, field, -RELEASE_S)
     step = np.linalg.norm(np.diff(acceleration, axis=0), axis=1)
-    keep = released[1:] & np.isfinite(step)
+    # both ends of a step after the release (the last held sample's model is not the flow's)
+    keep = released[:-1] & released[1:] & np.isfinite(step)
     for _, event in events.iterrows():
         if event["kind"] in ("strike", "scrape"):
             keep &= ~((truth.time_s[1:] > event["t_start"] - 0.003) & (truth.time_s[1:] < event["t_end"] + 0.003))
