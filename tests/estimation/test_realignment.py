@@ -280,8 +280,8 @@ def strike_passage(field_data_passage):
 
 @pytest.mark.parametrize("name", KAPLAN_STRIKES)
 def test_strike_passages_keep_their_attitude(name, strike_passage):
-    """Measured 1.8-7.8 degrees with 0.95-1.00 inside 2 sigma (benchmarks/RESULTS.md, round 22);
-    without the re-alignment 73-134 degrees (round 10).
+    """Measured 1.6-4.9 degrees with 0.96-1.00 inside 2 sigma (benchmarks/RESULTS.md, round 24;
+    1.8-7.8 on the recordings before it); without the re-alignment 73-134 degrees (round 10).
 
     The fraction inside 2 sigma is a floor, not a target: over the strike passages of
     ``bench_reconstruct.py --strikes`` it ranges 0.4-1.0 and one passage is one draw."""
@@ -290,7 +290,7 @@ def test_strike_passages_keep_their_attitude(name, strike_passage):
     s = rec.smoothed
     metrics = accuracy(s.time_s, s.position, s.quaternion, s.velocity_inertial(), truth)
     metrics.update(consistency(s.time_s, s.position, s.quaternion, s.velocity_body, s.covariance9, truth))
-    assert metrics["attitude_rmse_deg"] < 15.0
+    assert metrics["attitude_rmse_deg"] < 10.0
     assert metrics["within_2sigma_all"] > 0.8
 
 
@@ -299,12 +299,12 @@ def _position_rmse(rec, truth):
     return accuracy(s.time_s, s.position, s.quaternion, s.velocity_inertial(), truth)["position_rmse_m"]
 
 
-@pytest.mark.parametrize("name,without,fraction", (("kaplan_strike", 1.0, 0.1), ("kaplan_strikes_saturated", 1.0, 0.25)))
+@pytest.mark.parametrize("name,without,fraction", (("kaplan_strike", 0.4, 0.1), ("kaplan_strikes_saturated", 1.5, 0.1)))
 def test_the_strike_impulse_from_the_contact_law_keeps_the_position(name, without, fraction, strike_passage):
     """The strike's unmeasured velocity change predicted by the tracker's contact law and chosen
     by the hypothesis test (reconstruction._StrikeImpulses) cuts the position error of the
-    impulse left to the process noise: 0.016 / 0.157 m against 8.5 / 3.0 m (benchmarks/RESULTS.md,
-    round 22). A single strike passage moves by several times with any model change (round 15),
+    impulse left to the process noise: 0.035 / 0.118 m against 0.62 / 3.0 m (benchmarks/RESULTS.md,
+    round 24; 0.016 / 0.157 against 8.5 / 3.0 on the recordings before it). A single strike passage moves by several times with any model change (round 15),
     hence the margins. Under the per-sample model of the law's error: the episode model, the
     likelier on ``kaplan_strikes_saturated`` (round 20), applies none there."""
     rec, truth = strike_passage(name, strike_impulse_errors=("independent",))
@@ -318,25 +318,22 @@ def test_the_strike_impulse_from_the_contact_law_keeps_the_position(name, withou
 @pytest.mark.parametrize("name,bound", (("kaplan_strike", 0.1), ("kaplan_strikes_saturated", 0.25)))
 def test_the_strike_passage_keeps_its_position(name, bound, strike_passage):
     """Smoothed position RMSE through a strike with its predicted impulse, against the issue's
-    0.25 m where the passage is single-draw sensitive: measured 0.016 and 0.157 m since the contact
-    force the accelerometer reads moves the body and not the flow error (benchmarks/RESULTS.md,
-    round 22; the saturated one 1.68 m before it: a single strike passage moves by several times
-    with any model change)."""
+    0.25 m where the passage is single-draw sensitive: measured 0.035 and 0.118 m (benchmarks/RESULTS.md,
+    round 24; 0.016 and 0.157 m on the recordings before it, the saturated one 1.68 m before round
+    22: a single strike passage moves by several times with any model change)."""
     rec, truth = strike_passage(name)
     assert _position_rmse(rec, truth) < bound
 
 
-@pytest.mark.parametrize("name", ("kaplan_strike",
-                                  pytest.param("kaplan_strikes_saturated", marks=pytest.mark.xfail(
-    strict=True, reason="issue 6: 8.8 deg rms against 3.5 (benchmarks/RESULTS.md, round 22; 25.9 in round 21, "
-    "3.2-15.9 in rounds 11-19): a single strike passage, which moves by several times with any model change"))))
+@pytest.mark.parametrize("name", ("kaplan_strike", "kaplan_strikes_saturated"))
 def test_the_long_axis_is_held_through_the_spin(name, strike_passage):
     """While the gyro's long axis is clipped (1.7 s at up to 30 000 deg/s after the strike) the
     spin axis's accelerometer and magnetometer readings, which the spin does not turn, are
     compared with the model. The long axis's pointing error over the spin (from 0.2 s after
-    it starts): measured 1.35 and 8.8 degrees on ``kaplan_strike`` and ``kaplan_strikes_saturated``
-    (benchmarks/RESULTS.md, round 22; the history of both in rounds 10-22); 4.6 and 4.7 without
-    the spin-axis updates (and without the tumble read through the gyro's filter, saturation.py)."""
+    it starts): measured 2.4 and 1.7 degrees on ``kaplan_strike`` and ``kaplan_strikes_saturated``
+    (benchmarks/RESULTS.md, round 24; 1.35 and 8.8 on the recordings before it, the history of
+    both in rounds 10-22); 4.6 and 4.7 without the spin-axis updates (and without the tumble read
+    through the gyro's filter, saturation.py), on the recordings before round 24."""
     rec, truth = strike_passage(name)
     # one update an epoch through most of the spin's ~100 epochs, counted in its own one-degree group
     assert rec.diagnostics.accepted["accelerometer_spin_axis"] > 50

@@ -124,11 +124,11 @@ def test_the_magnetometer_scale_factors_are_calibrated_in_flight(name, request):
 def test_the_filter_model_moves_as_the_truth_moved(name):
     """The filter's process model at the truth's own states gives the truth's inertial
     acceleration: the tracker and the filter read the same field on the same clock, frames and
-    quaternions. Measured: median |model - truth| 6e-5 and 1.7e-4 m/s^2 against a median
-    acceleration of 2 m/s^2 (the truth's a central difference of its velocity at 0.5 ms, off by
-    half a step where it straddles a cell face, where the trilinear field's acceleration jumps:
-    14 and 15 % of the samples beyond 0.05 m/s^2, benchmarks/RESULTS.md round 23); with the
-    field's clock one second off (the runner at another phase) 0.39 and 0.36."""
+    quaternions. Measured: median |model - truth| 1.1e-4 and 1.4e-4 m/s^2 against a median
+    acceleration of 1.4 m/s^2 (the truth's a central difference of its velocity at 0.5 ms), 0.2
+    and 1.2 % of the samples beyond 0.05 m/s^2 (14 and 15 % while the field's gradient jumped at
+    cell faces, benchmarks/RESULTS.md rounds 23-24); with the field's clock one second off (the
+    runner at another phase) 0.049 and 0.029."""
     from sensorfish.estimation.navigation import model_acceleration_along
     from sensorfish.physics.body import Fluid, body_model, sensor_fish
 
@@ -140,14 +140,16 @@ def test_the_filter_model_moves_as_the_truth_moved(name):
     kinematic = ((velocity[inside + 1] - velocity[inside - 1])
                  / (truth.time_s[inside + 1] - truth.time_s[inside - 1])[:, None])
 
-    def median_error(field_time_offset):
+    def errors(field_time_offset):
         predicted = model_acceleration_along(truth.time_s[inside], truth.position[inside], truth.quaternion[inside],
                                              truth.velocity_body[inside], truth.omega_body[inside], model, field,
                                              field_time_offset)
         error = np.linalg.norm(predicted - kinematic, axis=1)
         sampled = np.isfinite(error)
         assert sampled.sum() > 4000  # 2.2 s in the field at 2 kHz
-        return float(np.median(error[sampled]))
+        return error[sampled]
 
-    assert median_error(-1.0) < 1e-3
-    assert median_error(0.0) > 0.1
+    right, wrong = errors(-1.0), errors(0.0)
+    assert np.median(right) < 1e-3
+    assert np.mean(right > 0.05) < 0.03
+    assert np.median(wrong) > 100.0 * np.median(right)

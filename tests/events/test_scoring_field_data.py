@@ -53,8 +53,10 @@ def test_shear_and_nadir_targets(pooled):
 
 
 def test_scrape_target(pooled):
+    """Two resolvable scrapes in field_data since the truth rule asks for the detector's minimum
+    duration (a third, 12 ms behind the strike that opens it, is ``too_short``)."""
     scrape = pooled.by_kind("scrape")
-    assert scrape.n_true >= 3
+    assert scrape.n_true >= 2
     assert scrape.precision >= 0.9 and scrape.recall >= 0.9
 
 
@@ -74,6 +76,7 @@ def test_resolvability_rule_uses_the_detector_defaults():
     assert deployment.STRIKE_BACKGROUND_WINDOW_S == config.strike_background_window_s
     assert deployment.HIGHPASS_WINDOW_S == config.highpass_window_s
     assert deployment.SCRAPE_ROUGHNESS_THRESHOLD_G == config.scrape_roughness_threshold_g
+    assert deployment.SCRAPE_MIN_DURATION_S == config.scrape_min_duration_s
 
 
 def _strike(t_peak):

@@ -102,3 +102,20 @@ def test_truth_events_show_in_the_recording(deployment):
         near = np.abs(recording.time_s - strike["t_peak"]) < 3e-3
         peak_g = np.max(np.linalg.norm(recording.accel[near], axis=1)) / 9.80665
         assert peak_g > 20.0
+
+
+def test_a_scrape_shorter_than_the_detectors_minimum_is_not_expected():
+    """The truth rule uses the detector's minimum duration: a 12 ms sliding contact behind the
+    strike that opens it is ``too_short`` however rough; from 30 ms on the roughness decides."""
+    from types import SimpleNamespace
+
+    from sensorfish.sensors.deployment import SCRAPE_MIN_DURATION_S, _scrape_resolution
+
+    time_s = np.arange(0.0, 0.2, 1.0 / 2048)
+    rough = SimpleNamespace(time_s=time_s, highpassed_g=lambda: np.full(time_s.size, 50.0))
+    smooth = SimpleNamespace(time_s=time_s, highpassed_g=lambda: np.full(time_s.size, 0.5))
+    for duration, reading, expected in ((0.012, rough, "too_short"), (SCRAPE_MIN_DURATION_S + 1e-3, rough, ""),
+                                        (0.05, smooth, "too_smooth")):
+        row = {"t_start": 0.05, "t_end": 0.05 + duration}
+        _scrape_resolution(row, reading)
+        assert row["resolution"] == expected and row["resolvable"] == (expected == "")

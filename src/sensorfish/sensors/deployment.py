@@ -30,7 +30,9 @@ detector's default thresholds, copied here as constants because this layer may n
   lie closer than ``STRIKE_MIN_SEPARATION_S`` to one (``merged``: the recording shows the
   burst as one pulse; the larger unclipped in-band peak keeps the strike);
 * scrape — the RMS of the high-passed reading over the episode must reach
-  ``SCRAPE_ROUGHNESS_THRESHOLD_G`` (``too_smooth``);
+  ``SCRAPE_ROUGHNESS_THRESHOLD_G`` (``too_smooth``), and the episode must last
+  ``SCRAPE_MIN_DURATION_S`` (``too_short``: shorter sliding contact reads as the impact that
+  opens it, whose pulse the detector masks);
 * pressure nadir — the drop below the acclimation pressure must reach
   ``NADIR_RESOLUTION_LSB`` ADC steps of the pressure channel (``below_resolution``); its
   ``t_start``/``t_end`` span the contiguous stretch around the minimum where the true
@@ -78,6 +80,7 @@ STRIKE_MIN_SEPARATION_S = 0.002
 STRIKE_BACKGROUND_WINDOW_S = 0.030
 HIGHPASS_WINDOW_S = 0.004
 SCRAPE_ROUGHNESS_THRESHOLD_G = 2.0
+SCRAPE_MIN_DURATION_S = 0.030
 NADIR_RESOLUTION_LSB = 2.0
 # where the band-limited peak of a truth strike is looked for, relative to its truth peak time
 PEAK_SEARCH_BEFORE_S = 1.0e-3
@@ -365,8 +368,12 @@ def _scrape_resolution(row, reading: _Reading) -> None:
     lo, hi = np.searchsorted(reading.time_s, [row["t_start"], row["t_end"]], side="left")
     rough = reading.highpassed_g()[lo:max(hi, lo + 1)]
     roughness = float(np.sqrt(np.mean(rough * rough))) if rough.size else 0.0
-    ok = roughness >= SCRAPE_ROUGHNESS_THRESHOLD_G
-    row.update(resolvable=ok, resolution="" if ok else "too_smooth")
+    if roughness < SCRAPE_ROUGHNESS_THRESHOLD_G:
+        row.update(resolvable=False, resolution="too_smooth")
+    elif row["t_end"] - row["t_start"] < SCRAPE_MIN_DURATION_S:
+        row.update(resolvable=False, resolution="too_short")
+    else:
+        row.update(resolvable=True, resolution="")
 
 
 def _nadir_resolution(row, truth, profile) -> None:
