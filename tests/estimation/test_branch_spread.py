@@ -1,10 +1,11 @@
 """The runs with perturbed tuning where the reconstruction chose a branch: the likeliest reported,
 the others' spread about it folded into its smoothed covariance.
 
-``kaplan_wall_scrape``'s strike hypothesis test sits on a near tie (benchmarks/RESULTS.md, round 15):
-its nominal run is the likeliest and stays the estimate, and with the branches' spread in its
-covariance it is far less over-confident. On ``kaplan_strikes_saturated`` a re-run's innovations are
-the likelier by 127 and it is reported (round 19). ``kaplan_clean`` makes no discrete choice, so
+``kaplan_scrape``'s strike hypothesis test sits on a near tie (benchmarks/RESULTS.md, round 24;
+``kaplan_wall_scrape``'s before it, round 15): with four runs its nominal run is the likeliest
+and stays the estimate, and with the branches' spread in its covariance it is far less
+over-confident. On ``kaplan_strikes_saturated`` a re-run's innovations are the likelier by
+hundreds and it is reported (rounds 19, 24). ``kaplan_clean`` makes no discrete choice, so
 nothing is re-run there.
 """
 
@@ -27,14 +28,14 @@ ONE = dict(strike_impulse_errors=("independent",))
 
 
 @pytest.fixture(scope="module")
-def wall_scrape(field_data_passage):
-    run, truth = field_data_passage("kaplan_wall_scrape")
-    # four runs, among which the nominal is the likeliest (with the default eight, run 5 is)
+def scrape(field_data_passage):
+    run, truth = field_data_passage("kaplan_scrape")
+    # four runs, among which the nominal is the likeliest (with the default eight, run 8 is)
     return run, truth, run(FilterSettings(branch_runs=4, **ONE)), run(FilterSettings(branch_runs=0, **ONE))
 
 
-def test_the_fold_adds_the_runs_second_moment_and_leaves_the_estimate(wall_scrape):
-    run, _, folded, one_branch = wall_scrape
+def test_the_fold_adds_the_runs_second_moment_and_leaves_the_estimate(scrape):
+    run, _, folded, one_branch = scrape
     record = folded.diagnostics.branch_spread
     assert record["folded"] and record["runs"] == 4 and record["discrete_choices"] >= 1
     assert record["chosen_run"] == 0 and record["log_likelihood_gain"] == 0.0  # the nominal is the likeliest
@@ -54,12 +55,12 @@ def test_the_fold_adds_the_runs_second_moment_and_leaves_the_estimate(wall_scrap
     assert record["position_spread_max_m"] == pytest.approx(spread.summary()["position_spread_max_m"])
 
 
-def test_the_near_tie_is_no_longer_hidden_by_the_covariance(wall_scrape):
-    _, truth, folded, one_branch = wall_scrape
+def test_the_near_tie_is_no_longer_hidden_by_the_covariance(scrape):
+    _, truth, folded, one_branch = scrape
     before, after = evaluate(one_branch, truth)["smoothed"], evaluate(folded, truth)["smoothed"]
-    # measured 0.738 -> 0.872 inside 2 sigma and NEES 100 -> 33 (9 expected); accuracy the same
-    assert before["within_2sigma_all"] < 0.80 < 0.85 < after["within_2sigma_all"]
-    assert after["nees_mean"] < 0.5 * before["nees_mean"]
+    # measured 0.737 -> 0.961 inside 2 sigma and NEES 13.5 -> 9.6 (9 expected); accuracy the same
+    assert before["within_2sigma_all"] < 0.80 < 0.90 < after["within_2sigma_all"]
+    assert after["nees_mean"] < 0.8 * before["nees_mean"]
     assert after["position_rmse_m"] == before["position_rmse_m"]
 
 
@@ -71,8 +72,8 @@ def test_a_passage_without_choices_is_not_rerun(field_data_passage):
     np.testing.assert_array_equal(default.smoothed.covariance9, one_branch.smoothed.covariance9)
 
 
-def test_with_spread_needs_the_same_epochs(wall_scrape):
-    run, _, _, one_branch = wall_scrape
+def test_with_spread_needs_the_same_epochs(scrape):
+    run, _, _, one_branch = scrape
     spread = sensitivity(one_branch, run, 1, 0.01, 0)
     shorter = replace(one_branch.smoothed, time_s=one_branch.smoothed.time_s + 1e-3)
     with pytest.raises(ValueError, match="epochs"):
@@ -87,18 +88,18 @@ def test_bad_branch_settings_name_the_setting(setting, value):
 
 
 def test_the_cli_reports_the_spread_it_folded(tmp_path, capsys):
-    truth = read_truth_csv(REPO / "field_data" / "kaplan_wall_scrape" / "truth.csv")
+    truth = read_truth_csv(REPO / "field_data" / "kaplan_scrape" / "truth.csv")
     release = truth.position[np.searchsorted(truth.time_s, 1.0)]
     out = tmp_path / "o"
-    code = main(["reconstruct", str(REPO / "field_data" / "kaplan_wall_scrape" / "recording.h5"), "--field",
+    code = main(["reconstruct", str(REPO / "field_data" / "kaplan_scrape" / "recording.h5"), "--field",
                  str(REPO / "cfd_fields" / "kaplan.h5"), "--release", *map(str, release), "--release-time", "1.0",
                  "--field-time-offset", "-1.0", "--sensitivity", "3", "--out", str(out)])
     assert code == 0
     record = json.loads((out / "diagnostics.json").read_text())["branch_spread"]
-    assert record["folded"] and record["runs"] == 8 and record["chosen_run"] == 3
+    assert record["folded"] and record["runs"] == 8 and record["chosen_run"] == 8
     printed = capsys.readouterr().out
-    assert "re-run 8 times" in printed and "re-run 3 is the likeliest" in printed
-    # under the episode model of the contact law's error, the likelier of the two (+8.3)
+    assert "re-run 8 times" in printed and "re-run 8 is the likeliest" in printed
+    # under the episode model of the contact law's error, the likelier of the two (+2.6)
     assert "the contact law's error taken as episode" in printed
     assert "included in trajectory.csv's sigmas" in printed
     # --sensitivity's runs still move it beyond its sigma (82 % of epochs): said as tuning, not as hidden spread
@@ -109,13 +110,13 @@ def test_the_cli_reports_the_spread_it_folded(tmp_path, capsys):
     assert np.median(radius) > record["position_spread_median_m"]
 
 
-def test_a_run_that_cannot_be_compared_leaves_the_covariance_and_says_why(wall_scrape, monkeypatch):
+def test_a_run_that_cannot_be_compared_leaves_the_covariance_and_says_why(scrape, monkeypatch):
     from sensorfish.estimation import reconstruction
 
     def stopped_early(*args, **kwargs):
         raise ValueError("a perturbed run's epochs differ from the reference run's")
 
-    run, _, _, one_branch = wall_scrape
+    run, _, _, one_branch = scrape
     monkeypatch.setattr(reconstruction, "spread_about", stopped_early)
     rec = run.__wrapped__(FilterSettings(branch_runs=4, **ONE))  # not the session's memo: patched, it differs
     record = rec.diagnostics.branch_spread
@@ -124,12 +125,10 @@ def test_a_run_that_cannot_be_compared_leaves_the_covariance_and_says_why(wall_s
 
 
 def test_the_likeliest_run_is_reported_with_the_others_spread_about_it(field_data_passage):
-    """``kaplan_strikes_saturated`` at the full model error: of the nominal and its eight re-runs
-    the sixth's innovations are the likeliest but it diverged, so the eighth is reported (by ~1090
-    over the nominal), as it ran, and the other eight fold their spread about it. The likeliest
-    is not always nearer the truth: here 0.76 m / 3.0 deg against the nominal's 0.58 m / 5.8 deg
-    (round 22; round 19's choice, before the contact force moved the body alone, was 1.66 ->
-    1.12 m), which is why the others' spread is added to its covariance."""
+    """``kaplan_strikes_saturated`` at the full model error: the nominal diverged (and so did the
+    third re-run), the first re-run's innovations are the likeliest (by 452 over the nominal) and
+    it is reported as it ran, 0.12 m / 4.9 deg against the nominal's 1.6 m / 14 deg (round 24;
+    rounds 19-22 on the recordings before it), and the other eight fold their spread about it."""
     run, truth = field_data_passage("kaplan_strikes_saturated")
     rec = run(FilterSettings(model_error_scales=(1.0,), **ONE))
     nominal = run(FilterSettings(branch_runs=0, model_error_scales=(1.0,), **ONE))
@@ -139,7 +138,7 @@ def test_the_likeliest_run_is_reported_with_the_others_spread_about_it(field_dat
     likelihoods = np.array([m.diagnostics.log_likelihood for m in members])
     usable = np.array([not m.diagnostics.diverged for m in members])
     chosen = int(np.argmax(np.where(usable, likelihoods, -np.inf)))
-    assert not usable.all() and likelihoods[~usable].max() > likelihoods[chosen]  # a diverged run is passed over
+    assert not usable[0] and not usable.all()
     assert record["folded"] and record["chosen_run"] == chosen != 0 and not rec.diagnostics.diverged
     assert record["log_likelihood_gain"] == pytest.approx(likelihoods[chosen] - likelihoods[0], abs=1e-6)
     assert record["log_likelihood_gain"] > 100.0
@@ -155,3 +154,16 @@ def test_the_likeliest_run_is_reported_with_the_others_spread_about_it(field_dat
     # often than inside the chosen run's own
     own, folded = evaluate(best, truth)["smoothed"], evaluate(rec, truth)["smoothed"]
     assert folded["within_2sigma_all"] > own["within_2sigma_all"]
+
+
+def test_a_diverged_run_is_never_chosen_however_likely():
+    from types import SimpleNamespace
+
+    from sensorfish.estimation.reconstruction import _score
+
+    def run(log_likelihood, diverged):
+        return SimpleNamespace(diagnostics=SimpleNamespace(log_likelihood=log_likelihood, diverged=diverged))
+
+    assert _score(run(1500.0, False)) == 1500.0
+    assert _score(run(2000.0, True)) == -np.inf
+    assert _score(run(np.nan, False)) == -np.inf

@@ -1,11 +1,12 @@
 """The model error chosen by the innovations' likelihood (``FilterSettings.model_error_scales``).
 
 On the field_data passage tracked through the model field itself the likelihood prefers a
-quarter of the full model error, and the smoother is then inside the 90-98 % band it is
-under-confident against at the full level; where the truth has a CFD error the full level is
-kept, by the likelihood or, where the quarter's innovations are the likelier, by the quarter's
-own smoothed disturbance exceeding its sigma. The choice is the run at the chosen scale,
-whether the candidates covered the whole recording or only its first ``model_error_selection_s``.
+sixteenth of the full model error (a quarter before the field's gradient was continuous across
+cell faces), and the smoother is then inside the 90-98 % band it is under-confident against at
+the full level; where the truth has a CFD error the full level is kept, by the likelihood or,
+where a smaller scale's innovations are the likelier, by its own smoothed disturbance exceeding
+its sigma. The choice is the run at the chosen scale, whether the candidates covered the whole
+recording or only its first ``model_error_selection_s``.
 """
 
 from dataclasses import replace
@@ -33,8 +34,7 @@ def _field_data(name, kaplan):
     recording = read_recording(REPO / "field_data" / name / "recording.h5")
     truth = read_truth_csv(REPO / "field_data" / name / "truth.csv")
     release = truth.position[np.searchsorted(truth.time_s, 1.0)]
-    rec = reconstruct(recording, kaplan, release, release_time=1.0, field_time_offset=-1.0,
-                      settings=FilterSettings(model_error_scales=SCALES))
+    rec = reconstruct(recording, kaplan, release, release_time=1.0, field_time_offset=-1.0, settings=FilterSettings())
     return rec, truth
 
 
@@ -45,14 +45,14 @@ def _scores(rec):
 def test_the_exact_field_is_found_to_need_less_model_error(kaplan):
     rec, truth = _field_data("kaplan_clean", kaplan)
     scores = _scores(rec)
-    assert rec.diagnostics.model_error_selection["chosen_scale"] == 0.25
-    assert scores[0.25] > scores[1.0] + 100.0  # measured 13 against -780
+    assert rec.diagnostics.model_error_selection["chosen_scale"] == 0.0625
+    assert scores[0.0625] > scores[0.25] + 100.0 > scores[1.0] + 200.0  # measured 537, 30 and -777
     default = FilterSettings()
-    assert rec.settings.model_error_accel_sd == 0.25 * default.model_error_accel_sd
-    assert rec.settings.flow_error_sd == 0.25 * default.flow_error_sd
+    assert rec.settings.model_error_accel_sd == 0.0625 * default.model_error_accel_sd
+    assert rec.settings.flow_error_sd == 0.0625 * default.flow_error_sd
     s = rec.smoothed
     inside = consistency(s.time_s, s.position, s.quaternion, s.velocity_body, s.covariance9, truth)
-    # at the default scale: 99.6 % (test_reconstruct_field_data.py's strict xfail); measured 97.8 %
+    # at a quarter: 98.8 % (above the band); measured 95.9 %
     assert 0.90 <= inside["within_2sigma_all"] <= 0.98
     assert rec.model_only_status != "not run"  # the baselines of the first candidate are kept
 
@@ -61,7 +61,7 @@ def test_a_cfd_error_keeps_the_default_model_error(kaplan):
     rec, _ = _field_data("kaplan_cfd_error", kaplan)
     scores = _scores(rec)
     assert rec.diagnostics.model_error_selection["chosen_scale"] == 1.0
-    assert scores[1.0] > scores[0.25]  # measured -852 against -2236
+    assert scores[1.0] > scores[0.25] > scores[0.0625]  # measured -835, -1550 and -13296
 
 
 def test_a_likelier_but_under_noised_quarter_is_not_chosen(kaplan):

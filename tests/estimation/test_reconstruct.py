@@ -193,7 +193,7 @@ def test_cli_writes_trajectory_and_metrics(tmp_path, exact_deployment, capsys):
     assert "position RMSE" in printed
     # the model error the data chose, with every candidate's figures
     selection = json.loads((out / "diagnostics.json").read_text())["model_error_selection"]
-    assert [c["scale"] for c in selection["candidates"]] == [1.0, 0.25]
+    assert [c["scale"] for c in selection["candidates"]] == [1.0, 0.25, 0.0625]
     assert f"model error x {selection['chosen_scale']:g}" in printed
 
 

@@ -70,9 +70,10 @@ def test_cfd_error_passage_is_consistent(cfd_error_passage):
 
 def test_clean_passage_is_not_under_confident(clean_passage):
     """99.3 % inside 2 sigma at the full model error for any flow_error_sd from 0.005 to 0.07 m/s
-    (RESULTS.md, round 7); the likelihood chooses a quarter of it here (round 17)."""
+    (RESULTS.md, round 7); the likelihood chooses a sixteenth of it here (a quarter, 98.8 %, is
+    above the band; round 24)."""
     rec, truth = clean_passage
-    assert rec.diagnostics.model_error_selection["chosen_scale"] == 0.25
+    assert rec.diagnostics.model_error_selection["chosen_scale"] == 0.0625
     assert 0.90 <= _metrics(rec.smoothed, truth)["within_2sigma_all"] <= 0.98
 
 

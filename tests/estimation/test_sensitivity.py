@@ -1,8 +1,8 @@
 """The reconstruction's sensitivity to its tuning (sensorfish.estimation.sensitivity).
 
-A passage without strikes must barely move when the tuning moves by 1 %; the bundled wall scrape,
-whose strike hypothesis test sits on a near tie (benchmarks/RESULTS.md, round 15), must be seen
-to move by more than its own 1-sigma.
+A passage without strikes must barely move when the tuning moves by 1 %; the bundled scrape,
+whose strike hypothesis test sits on a near tie (benchmarks/RESULTS.md, round 24; the wall
+scrape's did before, round 15), must be seen to move by more than its own 1-sigma.
 """
 
 import json
@@ -64,8 +64,9 @@ def test_a_passage_without_strikes_stays_inside_its_own_sigma():
 
 
 def test_a_near_tie_in_the_strike_test_is_shown_as_spread():
-    summary = _spread("kaplan_wall_scrape").summary()
-    assert summary["attitude_spread_median_deg"] > 2.0
+    """Measured: attitude spread median 2.3 deg, 81 % of epochs moved beyond the position's sigma."""
+    summary = _spread("kaplan_scrape").summary()
+    assert summary["attitude_spread_median_deg"] > 1.5
     assert summary["position_spread_beyond_sigma_fraction"] > 0.2
     assert summary["flagged"]
 

@@ -45,10 +45,11 @@ def test_bad_error_models_name_the_setting(value):
 
 
 def test_the_likelier_model_is_reported_as_it_ran(field_data_passage):
-    """``kaplan_wall_scrape`` (a wall scrape at release, blade strikes at the runner): the episode
-    model's innovations are the likelier (by 8.3) and its reconstruction is reported unchanged;
-    measured: attitude 2.77 -> 2.03 deg, position 0.563 -> 0.543 m, inside 2 sigma 0.911 -> 0.935."""
-    run, truth = field_data_passage("kaplan_wall_scrape")
+    """``kaplan_scrape`` (blade strikes and a 32 ms scrape along a blade): the episode model's
+    innovations are the likelier (by 2.6) and its reconstruction is reported unchanged; measured:
+    attitude 3.19 -> 1.58 deg, position 0.529 -> 0.155 m, inside 2 sigma 0.732 -> 0.990 (round 24;
+    on the recordings before it ``kaplan_wall_scrape`` showed it, by 8.3)."""
+    run, truth = field_data_passage("kaplan_scrape")
     chosen = run(FilterSettings())
     each = {error: run(FilterSettings(strike_impulse_errors=(error,))) for error in ("independent", "episode")}
     record = chosen.diagnostics.strike_impulse_error

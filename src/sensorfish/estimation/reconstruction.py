@@ -76,7 +76,7 @@ class FilterSettings:
     # likeliest innovations over the first model_error_selection_s after release winning among
     # the runs whose smoothed d stays within its sigma (reconstruct; docs/reconstruction.md,
     # "Choosing the model error"); one scale: no choice
-    model_error_scales: tuple = (1.0, 0.25)
+    model_error_scales: tuple = (1.0, 0.25, 0.0625)
     model_error_selection_s: float = 30.0
     impact_accel_sd: float = 60.0  # m/s^2, 1-sigma of d reached within ~tau during an impact
     impact_gyro_inflation: float = 100.0  # multiplies the gyro angle-random-walk density in impacts
