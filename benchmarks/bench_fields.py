@@ -7,7 +7,10 @@
 1. Velocity + gradient at random points in an n^3 float64 field: the Numba kernel
    (``velocity_and_gradient``, parallel over points) against
    ``scipy.interpolate.RegularGridInterpolator`` with central finite-difference gradients
-   (7 interpolator calls); values compared, and gradients away from cell faces.
+   (7 interpolator calls, what a user would write); values compared, and gradients with
+   NumPy's second-order nodal gradients interpolated by SciPy (the kernel's definition, an
+   independent reference) and with the SciPy path's own differences (the trilinear
+   velocity's derivative, first order, so they differ by O(h)).
    The full ``sample_flow`` (Hessian, vorticity gradient, solids check) is timed too.
 2. The full ``sample_flow`` as the dynamics calls it (one point per call, one thread, points
    in the fluid in random order) on the Kaplan sample field ``cfd_fields/kaplan.h5``
@@ -81,8 +84,11 @@ def interpolation_benchmark(n, n_points, repeats):
         out["g"] = grad
 
     t_scipy = best_of(scipy_run, max(1, repeats - 1))
-    frac = (pts - axis[0]) / h % 1.0
-    interior = np.all((frac > 1e-3) & (frac < 1 - 1e-3), axis=1)
+    # the gradient's independent reference (not timed): NumPy's second-order nodal gradients
+    # interpolated by SciPy; the timed SciPy path differences the velocity instead, as a user would
+    nodal = np.stack([np.stack(np.gradient(field.velocity[0][..., c], axis, axis, axis, edge_order=2), axis=-1)
+                      for c in range(3)], axis=-2)
+    reference_gradient = RegularGridInterpolator((axis, axis, axis), nodal, method="linear")(pts)
     return {
         "grid": [n, n, n],
         "points": n_points,
@@ -92,7 +98,8 @@ def interpolation_benchmark(n, n_points, repeats):
         "scipy_rgi_fd_s": t_scipy,
         "speedup": t_scipy / t_numba,
         "max_abs_velocity_diff": float(np.max(np.abs(out["v"] - v))),
-        "max_abs_gradient_diff_interior": float(np.max(np.abs(out["g"][interior] - g[interior]))),
+        "max_abs_gradient_diff_nodal_reference": float(np.max(np.abs(reference_gradient - g))),
+        "max_abs_gradient_diff_scipy_fd": float(np.max(np.abs(out["g"] - g))),
         "full_sample_flow_points": n_full,
         "full_sample_flow_s": t_full,
         "full_sample_flow_points_per_s": n_full / t_full,

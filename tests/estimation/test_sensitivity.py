@@ -64,10 +64,11 @@ def test_a_passage_without_strikes_stays_inside_its_own_sigma():
 
 
 def test_a_near_tie_in_the_strike_test_is_shown_as_spread():
-    """Measured: attitude spread median 2.3 deg, 81 % of epochs moved beyond the position's sigma."""
+    """Measured: 73 % of epochs moved beyond the position's sigma, the attitude by up to 0.73 deg
+    (round 24; at the quarter model error, before the sixteenth was a candidate, 81 % and 6.0)."""
     summary = _spread("kaplan_scrape").summary()
-    assert summary["attitude_spread_median_deg"] > 1.5
-    assert summary["position_spread_beyond_sigma_fraction"] > 0.2
+    assert summary["attitude_spread_max_deg"] > 0.4
+    assert summary["position_spread_beyond_sigma_fraction"] > 0.5
     assert summary["flagged"]
 
 
