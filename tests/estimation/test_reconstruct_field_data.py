@@ -80,10 +80,10 @@ def test_clean_passage_is_not_under_confident(clean_passage):
     assert 0.90 <= _metrics(rec.smoothed, truth)["within_2sigma_all"] <= 0.98
 
 
-@pytest.mark.xfail(strict=True, reason="issue 6: measured 0.113 m (0.099 m on the baseline's own span) against a "
-                   "model-only baseline of 0.149 m since the flow error adds (grad V) dV to the flow acceleration (0.17 m in "
-                   "round 7 to 15; benchmarks/RESULTS.md, section Reconstruction, round 16); the smoother is not a "
-                   "third of it on this file")
+@pytest.mark.xfail(strict=True, reason="issue 6: measured 0.135 m (0.090 m on the baseline's own span) against a "
+                   "model-only baseline of 0.141 m (benchmarks/RESULTS.md, section Reconstruction, round 24; 0.113 "
+                   "against 0.149 m on the recording before it, round 16); the smoother is not a third of it on this "
+                   "file")
 def test_cfd_error_passage_beats_the_better_baseline_threefold(cfd_error_passage):
     rec, truth = cfd_error_passage
     s = _metrics(rec.smoothed, truth)
@@ -95,7 +95,8 @@ def test_the_flow_error_is_seen_by_the_accelerometer(cfd_error_passage):
     """A velocity error dV of the field adds (grad V) dV to the flow's acceleration, which the
     probe follows and the accelerometer measures: with it in the model (the field's sample with dV
     added to its velocity) the smoother beats the model-only baseline on the baseline's own span,
-    0.099 m against 0.149 m (round 16); without it, 0.155 m (the flow error moved only the slip)."""
+    0.090 m against 0.141 m (round 24; 0.099 against 0.149 m on the recording before it, round 16,
+    and without the term 0.155 m: the flow error moved only the slip)."""
     rec, truth = cfd_error_passage
     valid = np.all(np.isfinite(rec.model_only.position), axis=1)
     end = rec.model_only.time_s[valid][-1]
