@@ -349,6 +349,16 @@ def _nodal_derivative(vel, s, i, j, k, c, d, m, axis, cf):
 
 
 @njit(**_JIT)
+def _cell_coefficients(nodal, xs, ys, zs, i, j, k):
+    """The central-difference weights at the ends of cell (i, j, k) on each axis, needed only
+    where the nodal gradients are formed at the sample (``nodal`` empty); NaN otherwise."""
+    nan3 = (np.nan, np.nan, np.nan)
+    if nodal.shape[0] > 0:
+        return (nan3, nan3), (nan3, nan3), (nan3, nan3)
+    return _central_coefficients(xs, i), _central_coefficients(ys, j), _central_coefficients(zs, k)
+
+
+@njit(**_JIT)
 def _nodal_entry(vel, nodal, s, ii, jj, kk, c, d, m, axis, cf):
     """dV_c/dx_d at node (ii, jj, kk) (index ``m`` along ``d``): precomputed, or formed here."""
     if nodal.shape[0] > 0:
@@ -651,15 +661,9 @@ def _grid_flow_slots(params, xs, ys, zs, times, vel, nodal, pressure, tke, dissi
     if s0 < 0:
         _fill_nan(out, FLOW_SIZE)
         return STATUS_OUTSIDE
-    nan3 = (np.nan, np.nan, np.nan)
-    sx = (nan3, nan3)
-    sy = (nan3, nan3)
-    sz = (nan3, nan3)
-    if nodal.shape[0] == 0:
-        sx = _central_coefficients(xs, i)
-        sy = _central_coefficients(ys, j)
-        sz = _central_coefficients(zs, k)
+    sx, sy, sz = _cell_coefficients(nodal, xs, ys, zs, i, j, k)
     # snapshot s0, then (unsteady record) s1; a steady field skips all time-derivative work
+    nan3 = (np.nan, np.nan, np.nan)
     nan6 = (np.nan, np.nan, np.nan, np.nan, np.nan, np.nan)
     nan9 = (np.nan, np.nan, np.nan, np.nan, np.nan, np.nan, np.nan, np.nan, np.nan)
     W, G, h0, h1, h2 = nan3, nan9, nan6, nan6, nan6
@@ -923,14 +927,7 @@ def _velocity_gradient_point(xs, ys, zs, uniform, vel, nodal, px, py, pz, p, vel
         if not np.isfinite(value):
             return False
         velocity_out[p, c] = value
-    nan3 = (np.nan, np.nan, np.nan)
-    sx = (nan3, nan3)
-    sy = (nan3, nan3)
-    sz = (nan3, nan3)
-    if nodal.shape[0] == 0:
-        sx = _central_coefficients(xs, i)
-        sy = _central_coefficients(ys, j)
-        sz = _central_coefficients(zs, k)
+    sx, sy, sz = _cell_coefficients(nodal, xs, ys, zs, i, j, k)
     # no Hessian: the scratch argument (a row of the output) is not written
     g = _nodal_interpolant(vel, nodal, 0, i, j, k, xs, ys, zs, fx, fy, fz, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
                            sx, sy, sz, False, gradient_out[p, 0])
