@@ -358,12 +358,23 @@ def _cell_coefficients(nodal, xs, ys, zs, i, j, k):
     return _central_coefficients(xs, i), _central_coefficients(ys, j), _central_coefficients(zs, k)
 
 
-@njit(**_JIT)
-def _nodal_entry(vel, nodal, s, ii, jj, kk, c, d, m, axis, cf):
-    """dV_c/dx_d at node (ii, jj, kk) (index ``m`` along ``d``): precomputed, or formed here."""
-    if nodal.shape[0] > 0:
-        return nodal[s, ii, jj, kk, 3 * c + d]
-    return _nodal_derivative(vel, s, ii, jj, kk, c, d, m, axis, cf)
+@njit(cache=True, error_model="numpy")
+def _formed_corner(vel, s, ii, jj, kk, xs, ys, zs, cx, cy, cz):
+    """The nine nodal dV_c/dx_d at node (ii, jj, kk), row-major, formed from the velocities.
+
+    Not inlined: only a field whose nodal gradients exceed the budget needs it, and inlined at
+    each of a cell's eight corners it made every sampler (the tracker's particle loop included)
+    several times larger and slower (benchmarks/RESULTS.md, round 24).
+    """
+    return (_nodal_derivative(vel, s, ii, jj, kk, 0, 0, ii, xs, cx),
+            _nodal_derivative(vel, s, ii, jj, kk, 0, 1, jj, ys, cy),
+            _nodal_derivative(vel, s, ii, jj, kk, 0, 2, kk, zs, cz),
+            _nodal_derivative(vel, s, ii, jj, kk, 1, 0, ii, xs, cx),
+            _nodal_derivative(vel, s, ii, jj, kk, 1, 1, jj, ys, cy),
+            _nodal_derivative(vel, s, ii, jj, kk, 1, 2, kk, zs, cz),
+            _nodal_derivative(vel, s, ii, jj, kk, 2, 0, ii, xs, cx),
+            _nodal_derivative(vel, s, ii, jj, kk, 2, 1, jj, ys, cy),
+            _nodal_derivative(vel, s, ii, jj, kk, 2, 2, kk, zs, cz))
 
 
 @njit(**_JIT)
@@ -384,6 +395,7 @@ def _nodal_interpolant(vel, nodal, s, i, j, k, xs, ys, zs, fx, fy, fz, dx0, dx1,
     gradient has the same bits either way; ``nodal`` holds the nodal gradients precomputed
     (:func:`nodal_gradients`) or is empty, and they are formed here.
     """
+    precomputed = nodal.shape[0] > 0
     xlo, xhi = sx
     ylo, yhi = sy
     zlo, zhi = sz
@@ -407,15 +419,19 @@ def _nodal_interpolant(vel, nodal, s, i, j, k, xs, ys, zs, fx, fy, fz, dx0, dx1,
                 ii = i + a
                 jj = j + b
                 kk = k + e
-                n00 = _nodal_entry(vel, nodal, s, ii, jj, kk, 0, 0, ii, xs, cx)
-                n01 = _nodal_entry(vel, nodal, s, ii, jj, kk, 0, 1, jj, ys, cy)
-                n02 = _nodal_entry(vel, nodal, s, ii, jj, kk, 0, 2, kk, zs, cz)
-                n10 = _nodal_entry(vel, nodal, s, ii, jj, kk, 1, 0, ii, xs, cx)
-                n11 = _nodal_entry(vel, nodal, s, ii, jj, kk, 1, 1, jj, ys, cy)
-                n12 = _nodal_entry(vel, nodal, s, ii, jj, kk, 1, 2, kk, zs, cz)
-                n20 = _nodal_entry(vel, nodal, s, ii, jj, kk, 2, 0, ii, xs, cx)
-                n21 = _nodal_entry(vel, nodal, s, ii, jj, kk, 2, 1, jj, ys, cy)
-                n22 = _nodal_entry(vel, nodal, s, ii, jj, kk, 2, 2, kk, zs, cz)
+                if precomputed:
+                    n00 = nodal[s, ii, jj, kk, 0]
+                    n01 = nodal[s, ii, jj, kk, 1]
+                    n02 = nodal[s, ii, jj, kk, 2]
+                    n10 = nodal[s, ii, jj, kk, 3]
+                    n11 = nodal[s, ii, jj, kk, 4]
+                    n12 = nodal[s, ii, jj, kk, 5]
+                    n20 = nodal[s, ii, jj, kk, 6]
+                    n21 = nodal[s, ii, jj, kk, 7]
+                    n22 = nodal[s, ii, jj, kk, 8]
+                else:
+                    n00, n01, n02, n10, n11, n12, n20, n21, n22 = _formed_corner(vel, s, ii, jj, kk, xs, ys, zs,
+                                                                                 cx, cy, cz)
                 g00 += weight * n00
                 g01 += weight * n01
                 g02 += weight * n02
