@@ -133,10 +133,7 @@ def test_gradient_and_flow_acceleration_are_continuous_across_cell_faces(rng):
 
 
 def test_gradient_is_exact_for_quadratic_fields(rng):
-    def quadratic(X, Y, Z, t):
-        return 0.4 + 0.3 * X * Y - 0.2 * Z ** 2, 1.0 - 0.5 * X ** 2 + 0.1 * Y * Z, 0.2 * X + 0.7 * Y ** 2
-
-    field = from_function(X_AXIS, Y_AXIS, Z_AXIS, quadratic)
+    field = from_function(X_AXIS, Y_AXIS, Z_AXIS, relative_quadratic)
     pts = random_points(rng, 200, field)
     out, _ = sample_flow_points(field.to_flow_field(), pts)
     X, Y, Z = pts.T
