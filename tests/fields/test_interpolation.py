@@ -53,17 +53,29 @@ def test_linear_field_exact_on_nonuniform_grid(rng, dtype):
     assert np.all(np.isnan(out[:, FLOW_PRESSURE]))
 
 
-def test_fast_light_path_matches_full_sampler(rng):
+@pytest.mark.parametrize("stored", [True, False], ids=["stored_nodal_gradients", "formed_nodal_gradients"])
+def test_fast_light_path_matches_full_sampler(rng, stored):
+    # more points than one locality block, every tenth outside the grid: the gathered,
+    # sampled and scattered blocks must put each result back on its own row
+    from sensorfish.fields.interpolation import LOCALITY_BLOCK, NO_NODAL_GRADIENTS
+
     field = from_function(np.linspace(0, 1, 9), np.linspace(0, 2, 5), np.linspace(-1, 0, 7),
                           lambda X, Y, Z, t: (np.sin(X * 3), Y * Z, np.cos(Z + X)))
     ff = field.to_flow_field()
-    pts = random_points(rng, 200, field)
-    v = np.empty((200, 3))
-    g = np.empty((200, 3, 3))
-    assert velocity_and_gradient(ff, pts, v, g) == 0
-    out, _ = sample_flow_points(ff, pts)
-    np.testing.assert_allclose(v, out[:, :3], rtol=0, atol=1e-14)
-    np.testing.assert_allclose(g.reshape(200, 9), out[:, 3:12], rtol=0, atol=1e-12)
+    if not stored:
+        ff = ff._replace(nodal_gradient=NO_NODAL_GRADIENTS)
+    n = 2 * LOCALITY_BLOCK + 57
+    pts = random_points(rng, n, field)
+    outside = np.arange(n) % 10 == 3
+    pts[outside, 1] += 2.5
+    v = np.empty((n, 3))
+    g = np.empty((n, 3, 3))
+    assert velocity_and_gradient(ff, pts, v, g) == outside.sum()
+    assert np.all(np.isnan(v[outside])) and np.all(np.isnan(g[outside]))
+    out, status = sample_flow_points(ff, pts)
+    assert np.array_equal(status != STATUS_OK, outside)
+    np.testing.assert_allclose(v[~outside], out[~outside, :3], rtol=0, atol=1e-14)
+    np.testing.assert_allclose(g[~outside].reshape(-1, 9), out[~outside, 3:12], rtol=0, atol=1e-12)
 
 
 def test_cell_search_uniform_and_nonuniform_agree(rng):

@@ -218,6 +218,16 @@ def _frame_of(params, px, py, pz, time):
 
 
 @njit(**_SCALAR_JIT)
+def _trilinear_weights(fx, fy, fz):
+    """Trilinear weights of the 8 corners (an 8-tuple, the order of :func:`_corners3`)."""
+    x0, x1 = 1.0 - fx, fx
+    y0, y1 = 1.0 - fy, fy
+    z0, z1 = 1.0 - fz, fz
+    return (x0 * y0 * z0, x0 * y0 * z1, x0 * y1 * z0, x0 * y1 * z1,
+            x1 * y0 * z0, x1 * y0 * z1, x1 * y1 * z0, x1 * y1 * z1)
+
+
+@njit(**_SCALAR_JIT)
 def _corner_weights(fx, fy, fz, dx0, dx1, dy0, dy1, dz0, dz1):
     """Trilinear weights of the 8 corners and their x, y, z derivatives (8-tuples).
 
@@ -226,8 +236,7 @@ def _corner_weights(fx, fy, fz, dx0, dx1, dy0, dy1, dz0, dz1):
     x0, x1 = 1.0 - fx, fx
     y0, y1 = 1.0 - fy, fy
     z0, z1 = 1.0 - fz, fz
-    w = (x0 * y0 * z0, x0 * y0 * z1, x0 * y1 * z0, x0 * y1 * z1,
-         x1 * y0 * z0, x1 * y0 * z1, x1 * y1 * z0, x1 * y1 * z1)
+    w = _trilinear_weights(fx, fy, fz)
     gx = (dx0 * y0 * z0, dx0 * y0 * z1, dx0 * y1 * z0, dx0 * y1 * z1,
           dx1 * y0 * z0, dx1 * y0 * z1, dx1 * y1 * z0, dx1 * y1 * z1)
     gy = (x0 * dy0 * z0, x0 * dy0 * z1, x0 * dy1 * z0, x0 * dy1 * z1,
@@ -385,17 +394,16 @@ def _accumulate3(raw, at, l0, l1, l2, g):
 
 
 @njit(**_JIT)
-def _nodal_interpolant(vel, nodal, s, i, j, k, xs, ys, zs, fx, fy, fz, dx0, dx1, dy0, dy1, dz0, dz1, sx, sy, sz,
-                       hessian, raw):
+def _interpolant_from(precomputed, vel, nodal, s, i, j, k, xs, ys, zs, fx, fy, fz, dx0, dx1, dy0, dy1, dz0, dz1,
+                      sx, sy, sz, hessian, raw):
     """The velocity gradient of snapshot ``s``, row-major 9-tuple: the trilinear interpolant of
     the nodal gradients (module docstring); with ``hessian`` also its exact derivative,
     ``raw[9 c + 3 d + l] = d/dx_l`` of the interpolated dV_c/dx_d.
 
     Accumulated corner by corner in the same order with or without ``hessian``, so the
     gradient has the same bits either way; ``nodal`` holds the nodal gradients precomputed
-    (:func:`nodal_gradients`) or is empty, and they are formed here.
+    (:func:`nodal_gradients`, ``precomputed``) or is empty, and they are formed here.
     """
-    precomputed = nodal.shape[0] > 0
     xlo, xhi = sx
     ylo, yhi = sy
     zlo, zhi = sz
@@ -455,6 +463,20 @@ def _nodal_interpolant(vel, nodal, s, i, j, k, xs, ys, zs, fx, fy, fz, dx0, dx1,
                     _accumulate3(raw, 21, l0, l1, l2, n21)
                     _accumulate3(raw, 24, l0, l1, l2, n22)
     return (g00, g01, g02, g10, g11, g12, g20, g21, g22)
+
+
+@njit(**_JIT)
+def _nodal_interpolant(vel, nodal, s, i, j, k, xs, ys, zs, fx, fy, fz, dx0, dx1, dy0, dy1, dz0, dz1, sx, sy, sz,
+                       hessian, raw):
+    """:func:`_interpolant_from` with the corner source decided once, outside its loops: each
+    branch inlines a copy in which ``precomputed`` is a constant, so the stored copy carries
+    no trace of the formed path (kept in one loop, the branch and the call it guards cost the
+    bulk probe a third of its time)."""
+    if nodal.shape[0] > 0:
+        return _interpolant_from(True, vel, nodal, s, i, j, k, xs, ys, zs, fx, fy, fz, dx0, dx1, dy0, dy1, dz0, dz1,
+                                 sx, sy, sz, hessian, raw)
+    return _interpolant_from(False, vel, nodal, s, i, j, k, xs, ys, zs, fx, fy, fz, dx0, dx1, dy0, dy1, dz0, dz1,
+                             sx, sy, sz, hessian, raw)
 
 
 NODAL_GRADIENT_BUDGET_BYTES = 1 << 30  # above this the nodal gradients are formed at each sample
@@ -668,7 +690,7 @@ def _grid_flow_slots(params, xs, ys, zs, times, vel, nodal, pressure, tke, dissi
     dx0, dx1 = -1.0 / hx, 1.0 / hx
     dy0, dy1 = -1.0 / hy, 1.0 / hy
     dz0, dz1 = -1.0 / hz, 1.0 / hz
-    w = _corner_weights(fx, fy, fz, dx0, dx1, dy0, dy1, dz0, dz1)[0]
+    w = _trilinear_weights(fx, fy, fz)
     if params[P_HAS_SOLIDS] != 0.0:
         if _dot8(w, _corners3(sdf, i, j, k)) < 0.0:
             _fill_nan(out, FLOW_SIZE)
@@ -989,12 +1011,20 @@ def locality_order(field, points):
     return order
 
 
+LOCALITY_BLOCK = 4096  # points gathered, sampled and scattered together
+
+
 @njit(cache=True, parallel=True)
 def velocity_and_gradient(field, points, velocity_out, gradient_out):
     """Velocity (N, 3) and gradient (N, 3, 3) at many points of a non-rotating steady grid.
 
     The light path for bulk probing and benchmarks: no Hessian, no solids check, no frame.
     Points outside the grid or in cells without data get NaN. Returns how many did.
+
+    Points are visited in :func:`locality_order`, a block at a time: the block's points are
+    gathered into a contiguous scratch, sampled there and scattered back. Sampling straight
+    from and into the caller's arrays in that order spent as long on their scattered rows as
+    on the grid (each point's result is the same either way).
     """
     n = points.shape[0]
     order = locality_order(field, points)
@@ -1002,13 +1032,27 @@ def velocity_and_gradient(field, points, velocity_out, gradient_out):
     uniform = (field.params[P_UNIFORM] != 0.0, field.params[P_UNIFORM + 1] != 0.0,
                field.params[P_UNIFORM + 2] != 0.0)
     bad = 0
-    for q in prange(n):
-        p = order[q]
-        if not _velocity_gradient_point(xs, ys, zs, uniform, vel, nodal, points[p, 0], points[p, 1], points[p, 2],
-                                        p, velocity_out, gradient_out):
-            bad += 1
+    for block in prange((n + LOCALITY_BLOCK - 1) // LOCALITY_BLOCK):
+        start = block * LOCALITY_BLOCK
+        size = min(n, start + LOCALITY_BLOCK) - start
+        at = np.empty((size, 3))
+        velocity = np.empty((size, 3))
+        gradient = np.empty((size, 3, 3))
+        for q in range(size):
             for c in range(3):
-                velocity_out[p, c] = np.nan
+                at[q, c] = points[order[start + q], c]
+        for q in range(size):
+            if not _velocity_gradient_point(xs, ys, zs, uniform, vel, nodal, at[q, 0], at[q, 1], at[q, 2], q,
+                                            velocity, gradient):
+                bad += 1
+                for c in range(3):
+                    velocity[q, c] = np.nan
+                    for d in range(3):
+                        gradient[q, c, d] = np.nan
+        for q in range(size):
+            p = order[start + q]
+            for c in range(3):
+                velocity_out[p, c] = velocity[q, c]
                 for d in range(3):
-                    gradient_out[p, c, d] = np.nan
+                    gradient_out[p, c, d] = gradient[q, c, d]
     return bad
