@@ -1223,8 +1223,8 @@ diagnosis):
   processes, give this machine ~1.1-1.3x one core's throughput on the tracker. The step is
   0.17-0.35x as fast as the NumPy passive tracer's (target: faster); session 4's cheaper drag and
   roll-friction laws gave 1.1-1.17x. The speed-up per step
-  against the reference engine is 540-1740x (target 300x met), passive tracers 2.5-4.6e6
-  steps/s (target 2.5e6 met).
+  against the reference engine is 540-1740x (target 300x met), passive tracers 2.3-4.6e6
+  steps/s (target 2.5e6: met in some windows since the nodal gradients, 2.3-2.7e6).
 * **Reconstruction accuracy** (`RESULTS.md`, "Reconstruction"): position < 0.25 m is met on
   passages without strikes, attitude < 3 deg on the two Kaplan ones but not on the short
   `spillway_plunge` and `strong_shear` (0.26 and 0.37 s in the field: 5.1 and 3.9 deg, their
