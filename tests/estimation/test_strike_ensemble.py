@@ -3,10 +3,13 @@
 One strike passage is one draw (single passages move 2-10x with any change, RESULTS.md round 8),
 so the strike impulses (reconstruction._StrikeImpulses) are judged on several. Reduced form: the
 first six strike passages of `kaplan_strike` among releases 0-14 (1, 2, 10, 11, 12, 14; the others
-miss the blades or leave the domain otherwise), recorded as field_data is (seed 3); measured
-medians 0.244 m with the impulses and 0.675 m without, better on all six. SENSORFISH_FULL=1 runs
-releases 0-59 (the strike bench's `kaplan_strike` part: 23 passages, measured 0.317 against
-0.717 m, better on 18).
+miss the blades or leave the domain otherwise), recorded as field_data is (seed 3). The impulses
+are judged alone, without the perturbed re-runs of a discrete choice (``branch_runs=0``: they
+choose among the branches the impulses open, a separate mechanism with its own tests, and cost
+four times the run): measured medians 0.262 m with the impulses and 0.781 m without, better on
+five of six (session 24; with the default eight re-runs 0.128 against 0.781 m, also five).
+SENSORFISH_FULL=1 runs releases 0-59 (the strike bench's `kaplan_strike` part: 23 passages,
+measured 0.317 against 0.717 m, better on 18, round 9).
 """
 
 import copy
@@ -57,7 +60,8 @@ def test_strike_impulses_halve_the_position_error_over_strike_passages(tmp_path)
         impacts = [(e.t_start, e.t_end) for e in detect_events(recording) if e.kind in ("strike", "scrape")]
         for on in (True, False):
             rec = reconstruct(recording, field, truth.position[start], release_time=1.0, field_time_offset=-1.0,
-                              impacts=impacts, baselines=False, settings=FilterSettings(strike_impulses=on))
+                              impacts=impacts, baselines=False,
+                              settings=FilterSettings(strike_impulses=on, branch_runs=0))
             s = rec.smoothed
             errors[on].append(accuracy(s.time_s, s.position, s.quaternion, s.velocity_inertial(),
                                        truth)["position_rmse_m"])
