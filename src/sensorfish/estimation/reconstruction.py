@@ -33,6 +33,7 @@ from ..sensors.recording import (FLAG_ACCEL_SATURATED, FLAG_DUPLICATE_TIME, FLAG
 from . import navigation as nav
 from .attitude import rotate_body, rotation_vector_from_matrix, triad
 from .baselines import model_only, strapdown
+from .hard_iron import fit_hard_iron
 from .kalman import error_state_rts, innovation_log_likelihood
 from .saturation import clipped_axes, fill_clipped_rates, group_delay_s, lowpass_response, passes_whole, runs
 from .sensitivity import perturbed_runs, spread_about, with_spread
@@ -119,6 +120,10 @@ class FilterSettings:
     magnetometer_bias_sd: float = 4.0e-6  # T
     # the soft iron's diagonal (per-axis scale-factor error), estimated: 2 % of 53 uT is a degree
     magnetometer_scale_sd: float = 0.02
+    # the probe turning before release (handled, thrown, spun up) shows the magnetometer's hard
+    # iron and gains: the samples [release - hard_iron_period_s, release - 0.02 s) are fitted
+    # (hard_iron.py) and the fit, where it informs, replaces their priors (0 s: not used)
+    hard_iron_period_s: float = 30.0
     # robustness
     gate_probability: float = 0.9999
     min_valid_fraction: float = 0.5
@@ -187,7 +192,7 @@ class FilterSettings:
                 raise InputError(f"filter setting {name} must be a positive number, got {value!r}")
         for name in ("accel_floor_sd", "accel_gain_error_sd", "clipped_accel_sd", "solid_constraint_sd",
                      "realignment_min_turn_deg", "realignment_min_force", "still_period_s", "still_max_rate",
-                     "contact_friction", "strike_impulse_sd", "strike_test_s"):
+                     "hard_iron_period_s", "contact_friction", "strike_impulse_sd", "strike_test_s"):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
                 raise InputError(f"filter setting {name} must be a non-negative number, got {value!r}")
@@ -238,6 +243,7 @@ class Diagnostics:
     timings_s: dict = dc_field(default_factory=dict)
     realignments: list = dc_field(default_factory=list)
     still_gyro_bias: dict | None = None  # the gyro bias from a still period before release, if one was found
+    hard_iron: dict | None = None  # the magnetometer's hard iron from its turning before release, if it informed
     strike_impulses: list = dc_field(default_factory=list)  # one record per impact (_StrikeImpulses)
     log_likelihood: float = float("nan")  # of the forward pass's innovations (_log_likelihood)
     model_error_selection: dict | None = None  # the model-error scales tried (reconstruct)
@@ -254,7 +260,7 @@ class Diagnostics:
             "rejected": self.rejected, "nis_mean_over_dof": self.nis_mean,
             "model_available_fraction": self.model_available_fraction, "diverged": self.diverged,
             "divergence": self.divergence, "impact_intervals": self.impact_intervals, "timings_s": self.timings_s,
-            "realignments": self.realignments, "still_gyro_bias": self.still_gyro_bias,
+            "realignments": self.realignments, "still_gyro_bias": self.still_gyro_bias, "hard_iron": self.hard_iron,
             "strike_impulses": self.strike_impulses, "log_likelihood": self.log_likelihood,
             "model_error_selection": self.model_error_selection, "branch_spread": self.branch_spread,
             "strike_impulse_error": self.strike_impulse_error,
@@ -394,8 +400,23 @@ def _still_gyro_bias(time_s, gyro, flags, s0, settings: FilterSettings, gyro_noi
             "t_end": float(time_s[hi - 1]), "samples": int(hi - lo)}
 
 
+def _hard_iron(time_s, mag, valid_m, s0, settings: FilterSettings, par, sample_rate_hz: float):
+    """The magnetometer's hard iron and gains from the samples ``[release - hard_iron_period_s,
+    release - 0.02 s)`` (:func:`hard_iron.fit_hard_iron`, blocks of one epoch), or None where
+    they do not inform it. The 20 ms before release are left out for the release's transient."""
+    if settings.hard_iron_period_s <= 0 or s0 < 2:
+        return None
+    t_release = time_s[s0]
+    lo = int(np.searchsorted(time_s, t_release - settings.hard_iron_period_s))
+    hi = int(np.searchsorted(time_s, t_release - 0.02))
+    M = settings.epoch_samples
+    block_variance = float(nav._mag_mean_variance(par, M / sample_rate_hz, M))
+    return fit_hard_iron(time_s[lo:hi], mag[lo:hi], valid_m[lo:hi], M, block_variance,
+                         settings.magnetometer_bias_sd, settings.magnetometer_scale_sd)
+
+
 def _initial_attitude(recording, field, release, t_field, valid_acc, s0, n, earth_field, gravity, use_mag, lever,
-                      gyro_bias, mean_acceleration=None, mag_delay_s=0.0):
+                      gyro_bias, mean_acceleration=None, mag_delay_s=0.0, mag_bias=None, mag_scale=None):
     """In-motion alignment over the first ``n`` samples after release (TRIAD; Black 1964).
 
     The gyro carries every sample's specific force and magnetic field back to the body axes
@@ -406,7 +427,8 @@ def _initial_attitude(recording, field, release, t_field, valid_acc, s0, n, eart
     ``DV/Dt - g`` at the release point, or with ``mean_acceleration - g`` when the model's
     mean inertial acceleration over the window is given (the second pass of :func:`reconstruct`).
     ``lever`` is the accelerometer's position in body axes (:func:`_carried_means`); the gyro's
-    samples are corrected by ``gyro_bias`` (rad/s); the magnetometer reads ``mag_delay_s`` late.
+    samples are corrected by ``gyro_bias`` (rad/s); the magnetometer reads ``mag_delay_s`` late and
+    is corrected by ``mag_bias`` (T) and ``mag_scale`` (its gain errors) where they are known.
     """
     flow = np.empty(FLOW_SIZE)
     status = sample_flow(field, np.asarray(release, float), float(t_field), flow)
@@ -423,6 +445,10 @@ def _initial_attitude(recording, field, release, t_field, valid_acc, s0, n, eart
     at_release = np.zeros(nav.NOM)
     at_release[nav.N_E + 3] = 1.0
     at_release[nav.N_BG:nav.N_BG + 3] = gyro_bias
+    if mag_bias is not None:
+        at_release[nav.N_BM:nav.N_BM + 3] = mag_bias
+    if mag_scale is not None:
+        at_release[nav.N_SM:nav.N_SM + 3] = mag_scale
     mag_valid = (np.all(np.isfinite(recording.magnetometer), axis=1) if use_mag
                  else np.zeros(recording.time_s.shape[0], dtype=bool))
     f_body, m_body, count_f, count_m = _carried_means(
@@ -677,6 +703,7 @@ def _reconstruct_at(recording, field, release, *, body=None, fluid=None, setting
     spin_axis_acc = np.where(valid_acc, axis, -1)
     spin_axis_mag = np.where(valid_m, axis, -1)
     spin_valid_acc, spin_valid_m = valid_acc & (axis >= 0), valid_m & (axis >= 0)
+    mag_readable = valid_m.copy()  # for the hard iron's fit, which needs no rate
     valid_m &= ~filled
     valid_acc &= ~filled
     accel = np.ascontiguousarray(np.nan_to_num(recording.accel), dtype=float)
@@ -706,12 +733,18 @@ def _reconstruct_at(recording, field, release, *, body=None, fluid=None, setting
     mag_delay = group_delay_s(_bandwidth(recording, profile, "magnetometer"), profile.filter_order,
                               recording.sample_rate_hz * profile.oversample) if use_mag else 0.0
 
+    par = _parameters(settings, inst, field, use_mag, mag_delay)
+
     # initial state
     still = _still_gyro_bias(time_s, gyro, flags, s0, settings, inst.gyro_n, recording.sample_rate_hz)
     gyro_bias0 = np.zeros(3) if still is None else np.array(still["bias_rad_s"])
+    hard_iron = _hard_iron(time_s, mag, mag_readable, s0, settings, par, recording.sample_rate_hz) if use_mag else None
+    mag_bias0 = np.zeros(3) if hard_iron is None else np.array(hard_iron.bias_t)
+    mag_scale0 = np.zeros(3) if hard_iron is None else np.array(hard_iron.scale_error)
     alignment = max(1, int(round(settings.alignment_s * recording.sample_rate_hz)))
     e0, flow_velocity = _initial_attitude(recording, field, release, t_field[s0], valid_acc, s0, alignment, earth,
-                                          inst.gravity, use_mag, inst.lever_a, gyro_bias0, mag_delay_s=mag_delay)
+                                          inst.gravity, use_mag, inst.lever_a, gyro_bias0, mag_delay_s=mag_delay,
+                                          mag_bias=mag_bias0, mag_scale=mag_scale0)
     start_velocity = flow_velocity if release_velocity is None else release_velocity
     if initial_quaternion is not None:
         e0 = np.asarray(initial_quaternion, dtype=float) / np.linalg.norm(initial_quaternion)
@@ -726,12 +759,14 @@ def _reconstruct_at(recording, field, release, *, body=None, fluid=None, setting
             mean_acceleration = (v_end - start_velocity) / (window[1] - window[0])
             e0, _ = _initial_attitude(recording, field, release, t_field[s0], valid_acc, s0, alignment, earth,
                                       inst.gravity, use_mag, inst.lever_a, gyro_bias0, mean_acceleration,
-                                      mag_delay_s=mag_delay)
+                                      mag_delay_s=mag_delay, mag_bias=mag_bias0, mag_scale=mag_scale0)
     nom0 = np.zeros(nav.NOM)
     nom0[nav.N_P:nav.N_P + 3] = release
     nom0[nav.N_E:nav.N_E + 4] = e0
     nom0[nav.N_V:nav.N_V + 3] = rotation_matrix(e0) @ start_velocity
     nom0[nav.N_BG:nav.N_BG + 3] = gyro_bias0
+    nom0[nav.N_BM:nav.N_BM + 3] = mag_bias0
+    nom0[nav.N_SM:nav.N_SM + 3] = mag_scale0
     sd = np.zeros(nav.NX)
     sd[nav.X_P:nav.X_P + 3] = release_sigma_m
     sd[nav.X_V:nav.X_V + 3] = settings.initial_velocity_sd if release_velocity is None else release_velocity_sigma_m_s
@@ -747,6 +782,9 @@ def _reconstruct_at(recording, field, release, *, body=None, fluid=None, setting
     sd[nav.X_SM:nav.X_SM + 3] = settings.magnetometer_scale_sd if use_mag else 1e-9
     sd[nav.X_DV:nav.X_DV + 3] = settings.flow_error_sd
     P0 = np.diag(sd**2)
+    if hard_iron is not None:
+        mag_states = np.r_[nav.X_BM:nav.X_BM + 3, nav.X_SM:nav.X_SM + 3]
+        P0[np.ix_(mag_states, mag_states)] = np.asarray(hard_iron.covariance)
     # the initial velocity is the model's flow at release, so its error is the flow error
     # there plus the slip: v = Q (V + dV) + slip, with the slip (initial_velocity_sd)
     # independent of dV; uncorrelated v and dV would start the filter with a slip of
@@ -760,7 +798,6 @@ def _reconstruct_at(recording, field, release, *, body=None, fluid=None, setting
         P0[nav.X_V:nav.X_V + 3, nav.X_DV:nav.X_DV + 3] = Q0 @ flow_cov
         P0[nav.X_DV:nav.X_DV + 3, nav.X_V:nav.X_V + 3] = (Q0 @ flow_cov).T
 
-    par = _parameters(settings, inst, field, use_mag, mag_delay)
     fixes = sorted(([recovery] if recovery is not None else []) + list(waypoints), key=lambda f: f.time_s)
     epoch_time = time_s[s0 + M * np.arange(n_epochs + 1)]
     if not whole:
@@ -892,7 +929,7 @@ def _reconstruct_at(recording, field, release, *, body=None, fluid=None, setting
     diagnostics = _diagnostics(settings, times, out, completed, E, impact_intervals, realignments, {
         "prepare": prepared - started, "filter": filtered_at - prepared, "smoother": smoothed_at - filtered_at,
         "baselines": done - smoothed_at,
-    }, still)
+    }, still, None if hard_iron is None else hard_iron.as_dict())
     diagnostics = dataclasses.replace(diagnostics, strike_impulses=strikes.predicted,
                                       log_likelihood=_log_likelihood(out, completed))
     return Reconstruction(smoothed=smoothed, filtered=filtered, strapdown=sd_track, model_only=mo_track,
@@ -1564,7 +1601,7 @@ def _turned(nom, P, D, sd):
 
 
 def _diagnostics(settings, times, out, completed, n_epochs, impact_intervals, realignments, timings,
-                 still_gyro_bias=None) -> Diagnostics:
+                 still_gyro_bias=None, hard_iron=None) -> Diagnostics:
     accepted = out["accepted"][:completed + 1]
     nis = out["nis"][:completed + 1]
     summary_acc, summary_rej, summary_nis = {}, {}, {}
@@ -1603,4 +1640,4 @@ def _diagnostics(settings, times, out, completed, n_epochs, impact_intervals, re
         epochs=int(n_epochs), epochs_completed=int(completed), accepted=summary_acc, rejected=summary_rej,
         nis_mean=summary_nis, model_available_fraction=float(np.mean(out["model_ok"][1:completed + 1])),
         divergence=divergence, impact_intervals=[list(i) for i in impact_intervals], timings_s=timings,
-        realignments=realignments, still_gyro_bias=still_gyro_bias)
+        realignments=realignments, still_gyro_bias=still_gyro_bias, hard_iron=hard_iron)

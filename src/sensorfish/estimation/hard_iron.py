@@ -1,0 +1,122 @@
+"""The magnetometer's hard iron (and gain) from the probe's turning before release.
+
+A magnetometer reads ``m = (I + diag(s)) B + b`` of a field ``B`` that is uniform where the
+probe is: its tip traces an ellipsoid, near enough a sphere of radius ``|B|``, centred on the
+hard iron ``b`` as the probe turns (the classical compass swing; Renaudin et al. 2010, "Complete
+triaxis magnetometer calibration in the magnetic domain"). The fit needs no attitude, so it works
+where the gyro clips (a probe thrown or spun up) and before the filter has an attitude at all:
+the residual of block ``j`` is ``r_j = |(m_j - b) / (1 + s)| - F``, with ``F`` free (the field
+where the probe is handled need not be the one the filter assumes), solved by Gauss-Newton under
+the filter's own priors on ``b`` and ``s`` so that what the turning did not show stays as
+uncertain as before (a spin about one body axis leaves that axis's hard iron to the prior).
+
+Samples are averaged over short blocks (the filter's epoch), and a block is used only where its
+field points at least ``min_separation_deg`` away from every block already taken: the residuals
+of the gain and misalignment the model leaves out are a function of the direction, not white in
+time, so a still hold or a revisited direction adds no information. Where no bias axis gains
+(posterior sigma below ``useful_fraction`` of its prior) the fit is not used at all.
+
+Why it matters: the hard iron's prior (4 uT) against the 21 uT horizontal field is a heading
+uncertainty of about 10 deg that a short passage does not resolve (``strong_shear``,
+``spillway_plunge``: 4.2-4.4 deg of attitude error, 1.3-2.3 deg with the hard iron known;
+benchmarks/RESULTS.md, round 26).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class HardIronFit:
+    """The fit's estimate of the hard iron ``bias_t`` (T) and gain errors ``scale_error`` with
+    their joint (6, 6) ``covariance`` over (bias, scale), the field magnitude ``field_t`` (T),
+    the number of blocks used and the RMS of their residuals (T)."""
+
+    bias_t: tuple
+    scale_error: tuple
+    covariance: tuple
+    field_t: float
+    blocks: int
+    residual_rms_t: float
+    t_start: float
+    t_end: float
+
+    def as_dict(self) -> dict:
+        sd = np.sqrt(np.diag(np.asarray(self.covariance)))
+        return {"bias_ut": [1e6 * v for v in self.bias_t], "bias_sd_ut": [1e6 * v for v in sd[:3]],
+                "scale_error": list(self.scale_error), "scale_error_sd": [float(v) for v in sd[3:]],
+                "field_ut": 1e6 * self.field_t, "blocks": self.blocks, "residual_rms_ut": 1e6 * self.residual_rms_t,
+                "t_start": self.t_start, "t_end": self.t_end}
+
+
+def distinct_directions(vectors, min_separation_deg: float) -> np.ndarray:
+    """Indices of ``vectors`` (N, 3) taken in order, each at least ``min_separation_deg`` from
+    every one taken before it."""
+    unit = vectors / np.linalg.norm(vectors, axis=1)[:, None]
+    cos_limit = np.cos(np.radians(min_separation_deg))
+    taken = []
+    for j in range(unit.shape[0]):
+        if not taken or np.max(unit[taken] @ unit[j]) <= cos_limit:
+            taken.append(j)
+    return np.asarray(taken, dtype=np.int64)
+
+
+def fit_hard_iron(time_s, magnetometer, valid, block_samples: int, block_variance: float, bias_sd: float,
+                  scale_sd: float, min_separation_deg: float = 5.0, useful_fraction: float = 0.7,
+                  iterations: int = 30) -> HardIronFit | None:
+    """The hard iron and gains from the samples of ``magnetometer`` (N, 3; T) flagged ``valid``,
+    or None where the turning does not inform the hard iron (see the module docstring).
+
+    ``block_variance`` (T^2) is the variance per axis of a mean over ``block_samples`` samples
+    (noise, quantisation and the calibration floor: ``navigation._mag_mean_variance``), the
+    variance of each block's residual ``r_j``; ``bias_sd`` (T) and ``scale_sd`` are the priors
+    (zero mean).
+    """
+    magnetometer = np.asarray(magnetometer, dtype=float)
+    valid = np.asarray(valid, dtype=bool)
+    n_blocks = magnetometer.shape[0] // block_samples
+    if n_blocks < 7:
+        return None
+    cut = n_blocks * block_samples
+    whole = valid[:cut].reshape(n_blocks, block_samples).all(axis=1)
+    means = magnetometer[:cut].reshape(n_blocks, block_samples, 3).mean(axis=1)[whole]
+    starts = np.flatnonzero(whole) * block_samples
+    if means.shape[0] < 7:
+        return None
+    taken = distinct_directions(means, min_separation_deg)
+    m = means[taken]
+    if m.shape[0] < 7:  # fewer residuals than unknowns
+        return None
+    prior_info = np.diag(np.r_[np.full(3, bias_sd**-2.0), np.full(3, scale_sd**-2.0), 0.0])
+    theta = np.r_[np.zeros(6), np.mean(np.linalg.norm(m, axis=1))]
+    for _ in range(iterations):
+        residual, J = _residuals(theta, m)
+        information = J.T @ J / block_variance + prior_info
+        gradient = J.T @ residual / block_variance + prior_info @ np.r_[theta[:6], 0.0]
+        step = np.linalg.solve(information, -gradient)
+        theta = theta + step
+        if np.max(np.abs(step[:3])) < 1e-12 and np.max(np.abs(step[3:6])) < 1e-9:
+            break
+    residual, J = _residuals(theta, m)
+    covariance = np.linalg.inv(J.T @ J / block_variance + prior_info)[:6, :6]
+    if not np.all(np.isfinite(covariance)) or np.min(np.sqrt(np.diag(covariance))[:3]) > useful_fraction * bias_sd:
+        return None
+    return HardIronFit(bias_t=tuple(float(v) for v in theta[:3]), scale_error=tuple(float(v) for v in theta[3:6]),
+                       covariance=tuple(map(tuple, covariance)), field_t=float(theta[6]), blocks=int(m.shape[0]),
+                       residual_rms_t=float(np.sqrt(np.mean(residual**2))),
+                       t_start=float(time_s[starts[taken[0]]]), t_end=float(time_s[starts[taken[-1]] + block_samples - 1]))
+
+
+def _residuals(theta, m):
+    """``r_j = |u_j| - F`` with ``u = (m - b) / (1 + s)``, and its Jacobian over (b, s, F)."""
+    bias, scale, magnitude = theta[:3], theta[3:6], theta[6]
+    u = (m - bias) / (1.0 + scale)
+    norm = np.linalg.norm(u, axis=1)
+    J = np.empty((m.shape[0], 7))
+    J[:, 0:3] = -u / (norm[:, None] * (1.0 + scale))
+    J[:, 3:6] = -u**2 / (norm[:, None] * (1.0 + scale))
+    J[:, 6] = -1.0
+    return norm - magnitude, J
