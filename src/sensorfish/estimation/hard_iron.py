@@ -5,7 +5,7 @@ probe is: its tip traces an ellipsoid, near enough a sphere of radius ``|B|``, c
 hard iron ``b`` as the probe turns (the classical compass swing; Renaudin et al. 2010, "Complete
 triaxis magnetometer calibration in the magnetic domain"). The fit needs no attitude, so it works
 where the gyro clips (a probe thrown or spun up) and before the filter has an attitude at all:
-the residual of block ``j`` is ``r_j = |(m_j - b) / (1 + s)| - F``, with ``F`` free (the field
+the residual of block ``j`` is ``r_j = |(m_j - b) / (1 + s)| / F - 1``, with ``F`` free (the field
 where the probe is handled need not be the one the filter assumes), solved by Gauss-Newton under
 the filter's own priors on ``b`` and ``s`` so that what the turning did not show stays as
 uncertain as before (a spin about one body axis leaves that axis's hard iron to the prior).
@@ -46,7 +46,7 @@ class HardIronFit:
 
     def as_dict(self) -> dict:
         sd = np.sqrt(np.diag(np.asarray(self.covariance)))
-        return {"bias_ut": [1e6 * v for v in self.bias_t], "bias_sd_ut": [1e6 * v for v in sd[:3]],
+        return {"bias_ut": [1e6 * v for v in self.bias_t], "bias_sd_ut": [1e6 * float(v) for v in sd[:3]],
                 "scale_error": list(self.scale_error), "scale_error_sd": [float(v) for v in sd[3:]],
                 "field_ut": 1e6 * self.field_t, "blocks": self.blocks, "residual_rms_ut": 1e6 * self.residual_rms_t,
                 "t_start": self.t_start, "t_end": self.t_end}
@@ -65,14 +65,14 @@ def distinct_directions(vectors, min_separation_deg: float) -> np.ndarray:
 
 
 def fit_hard_iron(time_s, magnetometer, valid, block_samples: int, block_variance: float, bias_sd: float,
-                  scale_sd: float, min_separation_deg: float = 5.0, useful_fraction: float = 0.7,
+                  scale_sd: float, min_separation_deg: float = 2.0, useful_fraction: float = 0.7,
                   iterations: int = 30) -> HardIronFit | None:
     """The hard iron and gains from the samples of ``magnetometer`` (N, 3; T) flagged ``valid``,
     or None where the turning does not inform the hard iron (see the module docstring).
 
     ``block_variance`` (T^2) is the variance per axis of a mean over ``block_samples`` samples
-    (noise, quantisation and the calibration floor: ``navigation._mag_mean_variance``), the
-    variance of each block's residual ``r_j``; ``bias_sd`` (T) and ``scale_sd`` are the priors
+    (noise, quantisation and the calibration floor: ``navigation._mag_mean_variance``), which
+    over the field's magnitude squared is the variance of each block's residual ``r_j``; ``bias_sd`` (T) and ``scale_sd`` are the priors
     (zero mean).
     """
     magnetometer = np.asarray(magnetometer, dtype=float)
@@ -90,33 +90,45 @@ def fit_hard_iron(time_s, magnetometer, valid, block_samples: int, block_varianc
     m = means[taken]
     if m.shape[0] < 7:  # fewer residuals than unknowns
         return None
-    prior_info = np.diag(np.r_[np.full(3, bias_sd**-2.0), np.full(3, scale_sd**-2.0), 0.0])
-    theta = np.r_[np.zeros(6), np.mean(np.linalg.norm(m, axis=1))]
+    # in units of the mean field, so that the hard iron, the gains and the magnitude are all of
+    # order one: in tesla the normal equations span 14 decades and the solve loses the gains'
+    # common mode (which only the prior holds: the free magnitude absorbs it)
+    unit = float(np.mean(np.linalg.norm(m, axis=1)))
+    m = m / unit
+    variance = block_variance / unit**2
+    prior_info = np.diag(np.r_[np.full(3, (unit / bias_sd)**2), np.full(3, scale_sd**-2.0), 0.0])
+    theta = np.r_[np.zeros(6), 1.0]
     for _ in range(iterations):
         residual, J = _residuals(theta, m)
-        information = J.T @ J / block_variance + prior_info
-        gradient = J.T @ residual / block_variance + prior_info @ np.r_[theta[:6], 0.0]
+        information = J.T @ J / variance + prior_info
+        gradient = J.T @ residual / variance + prior_info @ np.r_[theta[:6], 0.0]
         step = np.linalg.solve(information, -gradient)
         theta = theta + step
-        if np.max(np.abs(step[:3])) < 1e-12 and np.max(np.abs(step[3:6])) < 1e-9:
+        if np.max(np.abs(step)) < 1e-10:
             break
     residual, J = _residuals(theta, m)
-    covariance = np.linalg.inv(J.T @ J / block_variance + prior_info)[:6, :6]
+    to_si = np.r_[np.full(3, unit), np.ones(3)]
+    covariance = np.linalg.inv(J.T @ J / variance + prior_info)[:6, :6] * np.outer(to_si, to_si)
     if not np.all(np.isfinite(covariance)) or np.min(np.sqrt(np.diag(covariance))[:3]) > useful_fraction * bias_sd:
         return None
-    return HardIronFit(bias_t=tuple(float(v) for v in theta[:3]), scale_error=tuple(float(v) for v in theta[3:6]),
-                       covariance=tuple(map(tuple, covariance)), field_t=float(theta[6]), blocks=int(m.shape[0]),
-                       residual_rms_t=float(np.sqrt(np.mean(residual**2))),
+    return HardIronFit(bias_t=tuple(float(v) * unit for v in theta[:3]),
+                       scale_error=tuple(float(v) for v in theta[3:6]),
+                       covariance=tuple(map(tuple, covariance)), field_t=float(theta[6]) * unit, blocks=int(m.shape[0]),
+                       residual_rms_t=float(np.sqrt(np.mean(residual**2)) * theta[6]) * unit,
                        t_start=float(time_s[starts[taken[0]]]), t_end=float(time_s[starts[taken[-1]] + block_samples - 1]))
 
 
 def _residuals(theta, m):
-    """``r_j = |u_j| - F`` with ``u = (m - b) / (1 + s)``, and its Jacobian over (b, s, F)."""
+    """``r_j = |u_j| / F - 1`` with ``u = (m - b) / (1 + s)``, and its Jacobian over (b, s, F).
+
+    Relative to ``F``: a common gain error and the magnitude trade exactly (``(1 + c) F``), and an
+    absolute residual would shrink with ``1 + c``, a pull on the common mode that is not in the
+    data (on a tumble it moved the gains by twice their prior's spread)."""
     bias, scale, magnitude = theta[:3], theta[3:6], theta[6]
     u = (m - bias) / (1.0 + scale)
     norm = np.linalg.norm(u, axis=1)
     J = np.empty((m.shape[0], 7))
-    J[:, 0:3] = -u / (norm[:, None] * (1.0 + scale))
-    J[:, 3:6] = -u**2 / (norm[:, None] * (1.0 + scale))
-    J[:, 6] = -1.0
-    return norm - magnitude, J
+    J[:, 0:3] = -u / (norm[:, None] * magnitude * (1.0 + scale))
+    J[:, 3:6] = -u**2 / (norm[:, None] * magnitude * (1.0 + scale))
+    J[:, 6] = -norm / magnitude**2
+    return norm / magnitude - 1.0, J

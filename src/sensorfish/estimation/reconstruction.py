@@ -402,16 +402,18 @@ def _still_gyro_bias(time_s, gyro, flags, s0, settings: FilterSettings, gyro_noi
 
 def _hard_iron(time_s, mag, valid_m, s0, settings: FilterSettings, par, sample_rate_hz: float):
     """The magnetometer's hard iron and gains from the samples ``[release - hard_iron_period_s,
-    release - 0.02 s)`` (:func:`hard_iron.fit_hard_iron`, blocks of one epoch), or None where
-    they do not inform it. The 20 ms before release are left out for the release's transient."""
+    release - 0.02 s)`` (:func:`hard_iron.fit_hard_iron`), or None where they do not inform it.
+    The 20 ms before release are left out for the release's transient. Blocks of 8 ms: a probe
+    spun at the gyro's 2000 deg/s turns 16 deg in one, and longer means than that shorten the
+    field they average (32 samples: residuals twice as large on ``strong_shear``)."""
     if settings.hard_iron_period_s <= 0 or s0 < 2:
         return None
     t_release = time_s[s0]
     lo = int(np.searchsorted(time_s, t_release - settings.hard_iron_period_s))
     hi = int(np.searchsorted(time_s, t_release - 0.02))
-    M = settings.epoch_samples
-    block_variance = float(nav._mag_mean_variance(par, M / sample_rate_hz, M))
-    return fit_hard_iron(time_s[lo:hi], mag[lo:hi], valid_m[lo:hi], M, block_variance,
+    block = max(1, int(round(0.008 * sample_rate_hz)))
+    block_variance = float(nav._mag_mean_variance(par, block / sample_rate_hz, block))
+    return fit_hard_iron(time_s[lo:hi], mag[lo:hi], valid_m[lo:hi], block, block_variance,
                          settings.magnetometer_bias_sd, settings.magnetometer_scale_sd)
 
 

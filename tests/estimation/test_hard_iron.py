@@ -1,0 +1,172 @@
+"""The magnetometer's hard iron and gains from the probe's turning before release (hard_iron.py).
+
+Synthetic readings ``m = (I + diag(s)) C^T B + b + noise`` of a uniform field ``B`` as the body
+turns (``C`` body to inertial), then the bundled thrown probe (``strong_shear``), which spins
+about its z axis before the filter's release at 1.0 s.
+"""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from sensorfish.estimation import FilterSettings, read_truth_csv, reconstruct
+from sensorfish.estimation.hard_iron import _residuals, distinct_directions, fit_hard_iron
+from sensorfish.estimation.output import evaluate
+from sensorfish.fields.native import load_field
+from sensorfish.sensors.instrument import load_profile
+from sensorfish.sensors.recording import read_recording
+
+REPO = Path(__file__).resolve().parents[2]
+RATE = 2048.0
+BLOCK = 16
+FIELD = np.array([19.8, 0.0, 49.2]) * 1e-6
+BIAS_SD, SCALE_SD = 4e-6, 0.02
+NOISE = 0.3e-6  # per sample and axis
+BLOCK_VARIANCE = NOISE**2 / BLOCK
+
+
+def _readings(attitudes, bias, scale, rng, field=FIELD):
+    body = attitudes.inv().apply(field)
+    return (1.0 + scale) * body + bias + NOISE * rng.standard_normal(body.shape)
+
+
+def _spin(duration, rate_rad_s=20.0, axis="z", tilt_deg=30.0):
+    t = np.arange(int(duration * RATE)) / RATE
+    return t, Rotation.from_euler("x", tilt_deg, degrees=True) * Rotation.from_euler(axis, rate_rad_s * t[:, None])
+
+
+def _tumble(duration):
+    t = np.arange(int(duration * RATE)) / RATE
+    return t, (Rotation.from_euler("z", 7.0 * t[:, None]) * Rotation.from_euler("x", 4.3 * t[:, None])
+               * Rotation.from_euler("y", 1.1 * t[:, None]))
+
+
+def _fit(t, m, **options):
+    return fit_hard_iron(t, m, np.ones(len(t), dtype=bool), BLOCK, BLOCK_VARIANCE, BIAS_SD, SCALE_SD, **options)
+
+
+def test_the_residuals_jacobian_matches_finite_differences():
+    rng = np.random.default_rng(1)
+    m = rng.normal(0.0, 40e-6, (12, 3))
+    theta = np.r_[rng.normal(0, 3e-6, 3), rng.normal(0, 0.02, 3), 50e-6]
+    _, J = _residuals(theta, m)
+    steps = np.r_[np.full(3, 1e-9), np.full(3, 1e-6), 1e-9]
+    for k, h in enumerate(steps):
+        up, down = theta.copy(), theta.copy()
+        up[k] += h
+        down[k] -= h
+        numeric = (_residuals(up, m)[0] - _residuals(down, m)[0]) / (2 * h)
+        np.testing.assert_allclose(J[:, k], numeric, rtol=1e-6, atol=1e-9)
+
+
+def test_a_tumble_gives_every_axis_and_its_sigmas_are_honest():
+    """Over 40 draws of hard iron and gains from their priors, a tumble recovers the hard iron
+    and the gains' differences: the normalised error squared of the hard iron averages its 3
+    degrees of freedom (chi-square) and its sigmas are a small fraction of the prior. The
+    gains' common mode trades with the free magnitude and stays with its prior (0.02 / sqrt 3)."""
+    rng = np.random.default_rng(7)
+    t, attitudes = _tumble(3.0)
+    nees, sds, difference_sds = [], [], []
+    differences = np.array([[1.0, -1.0, 0.0], [0.0, 1.0, -1.0]])
+    for _ in range(40):
+        bias, scale = rng.normal(0, BIAS_SD, 3), rng.normal(0, SCALE_SD, 3)
+        fit = _fit(t, _readings(attitudes, bias, scale, rng))
+        covariance = np.asarray(fit.covariance)
+        error = np.asarray(fit.bias_t) - bias
+        nees.append(error @ np.linalg.solve(covariance[:3, :3], error))
+        sds.append(np.sqrt(np.diag(covariance)))
+        difference_sds.append(np.sqrt(np.diag(differences @ covariance[3:, 3:] @ differences.T)))
+        assert np.all(np.abs(np.asarray(fit.scale_error) - scale) < 4 * np.sqrt(np.diag(covariance))[3:])
+    assert 2.0 < np.mean(nees) < 4.3
+    assert np.max(np.array(sds)[:, :3]) < 0.05 * BIAS_SD
+    assert np.max(difference_sds) < 0.05 * SCALE_SD
+    np.testing.assert_allclose(np.array(sds)[:, 3:], SCALE_SD / np.sqrt(3.0), rtol=0.05)
+
+
+def test_a_spin_about_one_axis_leaves_that_axis_to_the_prior():
+    """Spun about body z, the field traces a circle about its centre's x and y: those are
+    found; along z the reading is the field's component plus the hard iron, which the free
+    magnitude cannot split, and z keeps its prior."""
+    rng = np.random.default_rng(3)
+    bias, scale = np.array([2.0, -1.5, 3.0]) * 1e-6, np.array([0.02, -0.01, 0.015])
+    t, attitudes = _spin(1.0)
+    fit = _fit(t, _readings(attitudes, bias, scale, rng))
+    sd = np.sqrt(np.diag(np.asarray(fit.covariance)))
+    assert np.all(np.abs(np.asarray(fit.bias_t)[:2] - bias[:2]) < 3 * sd[:2])
+    assert np.all(sd[:2] < 0.1 * BIAS_SD)
+    assert sd[2] > 0.9 * BIAS_SD
+
+
+def test_a_still_hold_or_a_slow_rock_is_not_used():
+    rng = np.random.default_rng(5)
+    bias, scale = np.array([2.0, -1.5, 3.0]) * 1e-6, np.zeros(3)
+    t, still = _spin(1.0, rate_rad_s=0.0)
+    assert _fit(t, _readings(still, bias, scale, rng)) is None
+    t, rock = _spin(1.0, rate_rad_s=0.1)  # 6 deg in a second
+    assert _fit(t, _readings(rock, bias, scale, rng)) is None
+
+
+def test_revisited_directions_add_no_information():
+    """The gain and misalignment residuals depend on the direction, not on time: once a turn's
+    directions are all taken (2 deg apart), further turns add none and the sigmas stay."""
+    rng = np.random.default_rng(11)
+    bias, scale = np.array([2.0, -1.5, 3.0]) * 1e-6, np.array([0.02, -0.01, 0.015])
+    turn = 2 * np.pi / 20.0
+    ten = _fit(*_with_readings(_spin(10 * turn), bias, scale, rng))
+    thirty = _fit(*_with_readings(_spin(30 * turn), bias, scale, rng))
+    assert thirty.blocks <= 1.05 * ten.blocks
+    # counted by time, thrice the turns would be sqrt(3) smaller sigmas (0.58 of them)
+    ratio = np.sqrt(np.diag(thirty.covariance))[:2] / np.sqrt(np.diag(ten.covariance))[:2]
+    assert np.all(ratio > 0.9)
+
+
+def _with_readings(spin, bias, scale, rng):
+    t, attitudes = spin
+    return t, _readings(attitudes, bias, scale, rng)
+
+
+def test_distinct_directions_keeps_each_apart():
+    rng = np.random.default_rng(2)
+    vectors = rng.standard_normal((500, 3))
+    taken = distinct_directions(vectors, 20.0)
+    unit = vectors[taken] / np.linalg.norm(vectors[taken], axis=1)[:, None]
+    cosines = unit @ unit.T - 2.0 * np.eye(len(taken))
+    assert np.degrees(np.arccos(np.max(cosines))) >= 20.0
+    # every vector left out is within 20 deg of one taken before it
+    all_unit = vectors / np.linalg.norm(vectors, axis=1)[:, None]
+    left = np.setdiff1d(np.arange(500), taken)
+    assert np.all(np.max(all_unit[left] @ unit.T, axis=1) > np.cos(np.radians(20.0)))
+
+
+@pytest.fixture(scope="module")
+def shear():
+    recording = read_recording(REPO / "field_data" / "strong_shear" / "recording.h5")
+    truth = read_truth_csv(REPO / "field_data" / "strong_shear" / "truth.csv")
+    field = load_field(REPO / "field_data" / "scenarios" / "shear_layer.h5").to_flow_field()
+    release = truth.position[np.searchsorted(truth.time_s, 1.0)]
+
+    def run(**settings):
+        rec = reconstruct(recording, field, release, release_time=1.0, field_time_offset=-1.0, baselines=False,
+                          settings=FilterSettings(**settings))
+        return rec, evaluate(rec, truth)["smoothed"]
+
+    return run
+
+
+def test_the_thrown_probe_spin_before_release_gives_its_heading(shear):
+    """``strong_shear`` spins about its z axis at up to 2000 deg/s between the throw (0.5 s)
+    and the filter's release (1.0 s): the fit finds the device's hard iron across that axis, the
+    heading it sets no longer rests on the 4 uT prior, and the attitude error falls below the
+    issue's 3 deg (measured 4.21 -> 2.69 deg; 2.28 with the hard iron known exactly)."""
+    device = np.array(load_profile().magnetometer.bias)
+    rec, metrics = shear()
+    fit = rec.diagnostics.hard_iron
+    assert fit is not None and fit["t_end"] < 1.0
+    sd = np.array(fit["bias_sd_ut"]) * 1e-6
+    # the device's residual hard iron, its turn-on spread (0.2 uT) included
+    assert np.all(np.abs(np.array(fit["bias_ut"])[:2] * 1e-6 - device[:2]) < 3 * np.hypot(sd[:2], 0.2e-6))
+    assert np.all(sd[:2] < 0.3 * BIAS_SD) and sd[2] > 0.9 * BIAS_SD
+    _, without = shear(hard_iron_period_s=0.0)
+    assert metrics["attitude_rmse_deg"] < 3.0 < without["attitude_rmse_deg"]
