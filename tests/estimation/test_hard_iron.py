@@ -159,7 +159,7 @@ def test_the_thrown_probe_spin_before_release_gives_its_heading(shear):
     """``strong_shear`` spins about its z axis at up to 2000 deg/s between the throw (0.5 s)
     and the filter's release (1.0 s): the fit finds the device's hard iron across that axis, the
     heading it sets no longer rests on the 4 uT prior, and the attitude error falls below the
-    issue's 3 deg (measured 4.21 -> 2.69 deg; 2.28 with the hard iron known exactly)."""
+    issue's 3 deg (measured 4.21 -> 2.63 deg; 2.28 with the hard iron known exactly)."""
     device = np.array(load_profile().magnetometer.bias)
     rec, metrics = shear()
     fit = rec.diagnostics.hard_iron
