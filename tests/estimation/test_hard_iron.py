@@ -122,6 +122,27 @@ def test_revisited_directions_add_no_information():
     assert np.all(ratio > 0.9)
 
 
+@pytest.mark.parametrize("turn_deg, growth", [(5.0, 0.04), (10.0, 0.08), (20.0, 0.15), (40.0, 0.3)])
+def test_a_field_that_is_not_uniform_is_caught_or_bounded(turn_deg, growth):
+    """Carried near steel, the field the probe turns in changes: here its direction by
+    ``turn_deg`` and its magnitude by ``growth`` over a 3 s tumble. Against the calibration floor
+    (1 uT per block, as the filter runs it) the fit is either refused, where the residuals show
+    the change, or off by less than that floor."""
+    rng = np.random.default_rng(13)
+    bias, scale = np.array([2.0, -1.5, 3.0]) * 1e-6, np.array([0.02, -0.01, 0.015])
+    t, attitudes = _tumble(3.0)
+    drift = t / t[-1]
+    field = (Rotation.from_euler("z", turn_deg * drift[:, None], degrees=True).apply(FIELD)
+             * (1.0 + growth * drift)[:, None])
+    m = (1.0 + scale) * attitudes.inv().apply(field) + bias + NOISE * rng.standard_normal(field.shape)
+    floor = 1e-6
+    fit = fit_hard_iron(t, m, np.ones(len(t), dtype=bool), BLOCK, BLOCK_VARIANCE + floor**2, BIAS_SD, SCALE_SD)
+    if turn_deg >= 20.0:  # measured: refused from 20 deg (residual 2.2 uT); 0.55 uT off at 10 deg
+        assert fit is None
+    if fit is not None:
+        assert np.all(np.abs(np.asarray(fit.bias_t) - bias) < floor)
+
+
 def _with_readings(spin, bias, scale, rng):
     t, attitudes = spin
     return t, _readings(attitudes, bias, scale, rng)

@@ -10,13 +10,18 @@ where the probe is handled need not be the one the filter assumes), solved by Ga
 the filter's own priors on ``b`` and ``s`` so that what the turning did not show stays as
 uncertain as before (a spin about one body axis leaves that axis's hard iron to the prior).
 
-Samples are averaged over short blocks (the filter's epoch), and a block is used only where its
+Samples are averaged over short blocks (8 ms), and a block is used only where its
 field points at least ``min_separation_deg`` away from every block already taken: the residuals
 of the gain and misalignment the model leaves out are a function of the direction, not white in
 time, so a still hold or a revisited direction adds no information. Where no bias axis gains
-(posterior sigma below ``useful_fraction`` of its prior) the fit is not used at all.
+(posterior sigma below ``useful_fraction`` of its prior) the fit is not used at all; where the
+residuals exceed what the blocks' variance allows, the data's weight is cut by their ratio, and
+at more than ``max_residual_ratio`` times it in RMS (a field that changed while the probe turned)
+there is no fit. The field must be as uniform where the probe is handled as the filter takes
+the Earth's field to be in the passage; a drift that the residuals do not reveal (below the
+calibration floor in the blocks' variance) is left in the fit, by at most about that floor.
 
-Why it matters: the hard iron's prior (4 uT) against the 21 uT horizontal field is a heading
+Why it matters: the hard iron's prior (4 uT) against the 19.8 uT horizontal field is a heading
 uncertainty of about 10 deg that a short passage does not resolve (``strong_shear``,
 ``spillway_plunge``: 4.2-4.4 deg of attitude error, 1.3-2.3 deg with the hard iron known;
 benchmarks/RESULTS.md, round 26).
@@ -66,6 +71,7 @@ def distinct_directions(vectors, min_separation_deg: float) -> np.ndarray:
 
 def fit_hard_iron(time_s, magnetometer, valid, block_samples: int, block_variance: float, bias_sd: float,
                   scale_sd: float, min_separation_deg: float = 2.0, useful_fraction: float = 0.7,
+                  max_residual_ratio: float = 2.0,
                   iterations: int = 30) -> HardIronFit | None:
     """The hard iron and gains from the samples of ``magnetometer`` (N, 3; T) flagged ``valid``,
     or None where the turning does not inform the hard iron (see the module docstring).
@@ -107,6 +113,13 @@ def fit_hard_iron(time_s, magnetometer, valid, block_samples: int, block_varianc
         if np.max(np.abs(step)) < 1e-10:
             break
     residual, J = _residuals(theta, m)
+    # residuals larger than the blocks' variance says: the data's weight falls by their ratio
+    # (Birge 1932), which leaves what only the prior holds at the prior; twice as large in RMS,
+    # the field was not uniform where the probe turned (carried near steel) and no fit is made
+    birge = float(residual @ residual) / variance / (m.shape[0] - 7)
+    if birge > max_residual_ratio**2:
+        return None
+    variance *= max(1.0, birge)
     to_si = np.r_[np.full(3, unit), np.ones(3)]
     covariance = np.linalg.inv(J.T @ J / variance + prior_info)[:6, :6] * np.outer(to_si, to_si)
     if not np.all(np.isfinite(covariance)) or np.min(np.sqrt(np.diag(covariance))[:3]) > useful_fraction * bias_sd:
