@@ -137,7 +137,7 @@ def test_a_field_that_is_not_uniform_is_caught_or_bounded(turn_deg, growth):
     m = (1.0 + scale) * attitudes.inv().apply(field) + bias + NOISE * rng.standard_normal(field.shape)
     floor = 1e-6
     fit = fit_hard_iron(t, m, np.ones(len(t), dtype=bool), BLOCK, BLOCK_VARIANCE + floor**2, BIAS_SD, SCALE_SD)
-    if turn_deg >= 20.0:  # measured: refused from 20 deg (residual 2.2 uT); 0.55 uT off at 10 deg
+    if turn_deg >= 20.0:  # measured: refused from 20 deg (residuals about 2 uT); 0.55 uT off at 10 deg
         assert fit is None
     if fit is not None:
         assert np.all(np.abs(np.asarray(fit.bias_t) - bias) < floor)
