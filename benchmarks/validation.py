@@ -1225,36 +1225,27 @@ diagnosis):
   roll-friction laws gave 1.1-1.17x. The speed-up per step
   against the reference engine is 540-1740x (target 300x met), passive tracers 2.3-4.6e6
   steps/s (target 2.5e6: met in some windows since the nodal gradients, 2.3-2.7e6).
-* **Reconstruction accuracy** (`RESULTS.md`, "Reconstruction"): position < 0.25 m is met on
-  passages without strikes, attitude < 3 deg on the two Kaplan ones but not on the short
-  `spillway_plunge` and `strong_shear` (0.26 and 0.37 s in the field: 5.1 and 3.9 deg, their
-  strapdown baselines 5.5 and 4.0: the start attitude rests on the sensors' residual biases,
-  which so short a passage does not resolve; with the magnetometer's hard iron, 3 uT for this
-  device draw, taken out of the recording they are 0.8 and 0.8 deg; both 100 % inside 2 sigma,
-  under-confident); "one third of the better baseline" is not: over
-  twelve Kaplan passages with fresh CFD errors the median smoother is 0.9 of the model-only
-  baseline at 0.2 m/s and 8 m and 0.4-0.6 of it at 0.3-0.5 m/s and 4 m, 0-3 of 12 meeting every
-  target (`bench_reconstruct.py --ensemble 12`, round 7; the asserted bench passage is 0.060 m
-  against 0.163 m); on `kaplan_cfd_error` position,
-  attitude and coverage are met given its CFD-error level but not "1/3 of the better baseline"
-  (0.17 m against 0.15 m; 0.157 m against 0.150 m on the baseline's own span: the IMU sees the flow error only
-  through its change along the path); `kaplan_clean` meets position, attitude and, since the
-  model error is chosen by the innovations' likelihood, the band (97.8 % inside 2 sigma; 99.6 %
-  at the full model error; round 17). Through saturating blade strikes the attitude
-  now comes back after the strike (re-alignment about the Earth's field, a solid constraint and
-  the spin axis's readings through the spin, the re-alignment measured during the spin where
-  that is better known, the spin-up bridged, the roll through the spin read about the
-  magnetometer's hard iron, the transverse pair compared through its filter and the spin-up
-  deconvolved: 2.0-23 deg on the bundled ones, was 22-134 deg; median 2.4 deg over 37 strike
-  passages, `bench_reconstruct.py --strikes 60`, and 3.8 deg over 54 held out, against 3 deg
-  (round 20, the likeliest of eight branch runs and of two models of the contact law's error
-  reported): the turn about the Earth's field rests on the axial accelerometer against gravity's 3.7
-  m/s^2 normal to it, or on the velocity change over a window in the spin, rounds 10-13), and the velocity
-  change lost in the clipped accelerometer samples is now predicted from the tracker's contact law
-  and chosen by a hypothesis test on the filter's innovations (round 9), but the position still
-  misses 0.25 m on about 40 % of the strike passages (0.02-1.68 m on the bundled ones; median 0.16 m
-  over the 37 and 0.21 m over 54 held-out passages, round 20; 0.18 / 0.25 m in round 13, was 0.50 /
-  0.60 m; passages with near-equal strike hypotheses shuffle between rounds).
+* **Reconstruction accuracy** (`RESULTS.md`, "Reconstruction"): position < 0.25 m is met on every
+  bundled passage (0.013-0.224 m); attitude < 3 deg on all but `spillway_plunge` (4.4 deg: 0.26 s
+  in the field, its heading resting on the magnetometer's hard iron, whose 4 uT prior is about 10
+  deg of heading; 1.3 deg with the device's hard iron known, but its probe is held still before
+  release, so the fit from the turning before release that brings `strong_shear` from 4.2 to
+  2.6 deg has nothing to fit; round 26) and `kaplan_strikes_saturated` (4.9 deg, from the
+  saturating strikes). "One third of the better baseline" is not met: on `kaplan_cfd_error` the
+  smoother is 0.14 m against the model-only baseline's 0.14 m (0.09 m on the baseline's own span;
+  the IMU sees the flow error only through its change along the path), and over twelve Kaplan
+  passages with fresh CFD errors the median smoother is 0.6-0.9 of the model-only baseline
+  (`bench_reconstruct.py --ensemble 12`). The 90-98 % band (inside 2 sigma) is met on
+  `kaplan_clean`, `kaplan_strike` and `kaplan_wall_scrape`; above it on `kaplan_cfd_error`,
+  `kaplan_scrape`, `kaplan_strikes_saturated` and `spillway_plunge` (98.2-100 %: the truths have
+  no model error outside the impacts that the filter's must cover), below it on `strong_shear`
+  (78.7 %: the thrown probe still slips 0.3 m/s at release, against a prior of 0.05 m/s that so
+  short a passage does not correct; `--release-velocity` is the remedy). Over the held-out strike
+  passages (round 24, two sets of 54 and 44) the position quartiles are 0.06 / 0.17 / 0.37 and
+  0.06 / 0.15 / 0.35 m (35 and 27 below 0.25 m) and the attitude's 1.9 / 3.1 / 5.3 and 2.2 / 3.3 /
+  5.4 deg (27 and 20 below 3 deg), 16 and 14 inside the band: through saturating strikes the
+  outcome turns on discrete choices (which impulse, which re-alignment) that a small change of
+  tuning flips.
 * **Event detection on the synthetic deployments** (`RESULTS.md`, `score_field_data.py`): the
   precision/recall and timing targets are met (strike, scrape, shear, nadir 1.00/1.00; strike peak
   time <= 1.95 ms), with two caveats: the truth's "resolvable" rule applies the detector's own
