@@ -366,6 +366,16 @@ def _interval_mask(time_s, intervals, padding):
 _BAD_TIME = FLAG_NAN | FLAG_DUPLICATE_TIME | FLAG_NON_MONOTONIC
 
 
+def _before_release(time_s, s0, period_s: float):
+    """Sample indices ``[lo, hi)`` of ``[release - period_s, release - 0.02 s)``, the release
+    at sample ``s0``; None for a period of 0 or a release at the recording's start. The 20 ms
+    before release are left out for the release's own transient."""
+    if period_s <= 0 or s0 < 2:
+        return None
+    t_release = time_s[s0]
+    return (int(np.searchsorted(time_s, t_release - period_s)), int(np.searchsorted(time_s, t_release - 0.02)))
+
+
 def _still_gyro_bias(time_s, gyro, flags, s0, settings: FilterSettings, gyro_noise_density: float,
                      sample_rate_hz: float):
     """The gyro bias from a still period just before release, or None if there is none.
@@ -375,14 +385,12 @@ def _still_gyro_bias(time_s, gyro, flags, s0, settings: FilterSettings, gyro_noi
     one-sided density ``N``), against the prior ``gyro_bias_sd`` of ~1 deg/s that the passage
     itself resolves only partly. The samples ``[release - still_period_s, release - 0.02 s)`` are
     used when all are valid and every axis's 8 ms means stay within ``still_max_rate`` of zero
-    (a spinning or tumbling hold is not still). The 20 ms before release are left out for the
-    release's own transient.
+    (a spinning or tumbling hold is not still).
     """
-    if settings.still_period_s <= 0 or s0 < 2:
+    indices = _before_release(time_s, s0, settings.still_period_s)
+    if indices is None:
         return None
-    t_release = time_s[s0]
-    lo = int(np.searchsorted(time_s, t_release - settings.still_period_s))
-    hi = int(np.searchsorted(time_s, t_release - 0.02))
+    lo, hi = indices
     # means over 8 ms against the threshold: the noise of single samples would reject a still
     # hold now and then, a turn of a few milliseconds still shows
     n_mean = max(1, int(round(0.008 * sample_rate_hz)))
@@ -403,14 +411,13 @@ def _still_gyro_bias(time_s, gyro, flags, s0, settings: FilterSettings, gyro_noi
 def _hard_iron(time_s, mag, valid_m, s0, settings: FilterSettings, par, sample_rate_hz: float):
     """The magnetometer's hard iron and gains from the samples ``[release - hard_iron_period_s,
     release - 0.02 s)`` (:func:`hard_iron.fit_hard_iron`), or None where they do not inform it.
-    The 20 ms before release are left out for the release's transient. Blocks of 8 ms: a probe
+    Blocks of 8 ms: a probe
     spun at the gyro's 2000 deg/s turns 16 deg in one, and longer means than that shorten the
     field they average (32 samples: residuals twice as large on ``strong_shear``)."""
-    if settings.hard_iron_period_s <= 0 or s0 < 2:
+    indices = _before_release(time_s, s0, settings.hard_iron_period_s)
+    if indices is None:
         return None
-    t_release = time_s[s0]
-    lo = int(np.searchsorted(time_s, t_release - settings.hard_iron_period_s))
-    hi = int(np.searchsorted(time_s, t_release - 0.02))
+    lo, hi = indices
     block = max(1, int(round(0.008 * sample_rate_hz)))
     block_variance = float(nav._mag_mean_variance(par, block / sample_rate_hz, block))
     return fit_hard_iron(time_s[lo:hi], mag[lo:hi], valid_m[lo:hi], block, block_variance,
