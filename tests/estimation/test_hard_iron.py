@@ -191,3 +191,20 @@ def test_the_thrown_probe_spin_before_release_gives_its_heading(shear):
     assert np.all(sd[:2] < 0.3 * BIAS_SD) and sd[2] > 0.9 * BIAS_SD
     _, without = shear(hard_iron_period_s=0.0)
     assert metrics["attitude_rmse_deg"] < 3.0 < without["attitude_rmse_deg"]
+
+
+def test_the_cli_reports_the_fit(tmp_path, capsys):
+    import json
+
+    from sensorfish.cli.main import main
+
+    truth = read_truth_csv(REPO / "field_data" / "strong_shear" / "truth.csv")
+    release = truth.position[np.searchsorted(truth.time_s, 1.0)]
+    out = tmp_path / "o"
+    code = main(["reconstruct", str(REPO / "field_data" / "strong_shear" / "recording.h5"), "--field",
+                 str(REPO / "field_data" / "scenarios" / "shear_layer.h5"), "--release", *map(str, release),
+                 "--release-time", "1.0", "--field-time-offset", "-1.0", "--out", str(out)])
+    assert code == 0
+    assert "magnetometer hard iron from the turning before release" in capsys.readouterr().out
+    fit = json.loads((out / "diagnostics.json").read_text())["hard_iron"]
+    assert fit["blocks"] >= 7 and len(fit["bias_ut"]) == 3

@@ -139,6 +139,11 @@ def run_reconstruct(args) -> int:
                           for c in d.model_error_selection["candidates"])
         print(f"model error x {d.model_error_selection['chosen_scale']:g} (model_error_accel_sd, flow_error_sd): "
               f"the likeliest of {tried}")
+    if d.hard_iron is not None:
+        h = d.hard_iron
+        print("magnetometer hard iron from the turning before release "
+              f"({h['t_start']:.2f}-{h['t_end']:.2f} s, {h['blocks']} directions): "
+              f"({', '.join(f'{v:.2f}' for v in h['bias_ut'])}) +- ({', '.join(f'{v:.2f}' for v in h['bias_sd_ut'])}) uT")
     if d.branch_spread is not None:
         b = d.branch_spread
         print(f"{b['discrete_choices']} discrete choice(s) (strike hypotheses, re-alignments): re-run {b['runs']} times "
