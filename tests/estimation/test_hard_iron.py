@@ -208,3 +208,50 @@ def test_the_cli_reports_the_fit(tmp_path, capsys):
     assert "magnetometer hard iron from the turning before release" in capsys.readouterr().out
     fit = json.loads((out / "diagnostics.json").read_text())["hard_iron"]
     assert fit["blocks"] >= 7 and len(fit["bias_ut"]) == 3
+
+
+def test_turning_the_probe_by_hand_before_release_gives_the_spillway_its_heading(tmp_path):
+    """``spillway_plunge`` as bundled is held still in its pipe: no fit, 4.4 deg of attitude
+    error (its heading rests on the hard iron's 4 uT prior). Recorded again with two turns by
+    hand about x and y before the pipe hold (``[deployment] handling_turns = 2``), the fit finds
+    the device's hard iron as realised in the recording (its turn-on draw included; measured
+    (1.76, -1.68, 2.61) +- (0.14, 0.16, 0.11) against (1.80, -1.73, 2.63) uT) and the attitude error
+    falls below 3 deg (measured 0.81 deg)."""
+    import copy
+    from dataclasses import replace
+
+    from sensorfish.physics.rotation import rotation_matrix
+    from sensorfish.scenario import load_scenario
+    from sensorfish.sensors.deployment import synthesise_deployment, write_deployment
+
+    scenario = load_scenario(REPO / "field_data" / "scenarios" / "spillway_plunge.toml")
+    raw = copy.deepcopy(scenario.raw)
+    raw["deployment"]["handling_turns"] = 2
+    write_deployment(synthesise_deployment(replace(scenario, raw=raw), seed=3), tmp_path)
+    recording = read_recording(tmp_path / "recording.h5")
+    truth = read_truth_csv(tmp_path / "truth.csv")
+    release_time = 2 * 2 + raw["deployment"]["pipe_duration"]
+    release = truth.position[np.searchsorted(truth.time_s, release_time)]
+    field = load_field(REPO / "cfd_fields" / "spillway.h5").to_flow_field()
+    rec = reconstruct(recording, field, release, release_time=release_time, field_time_offset=-release_time,
+                      baselines=False)
+    fit = rec.diagnostics.hard_iron
+    assert fit is not None and fit["t_end"] < release_time - 1.0  # the turns, not the still hold
+    # the hard iron the recording holds, from the still hold: the reading less the field through
+    # the device's gains and misalignment at the truth's attitude
+    profile = load_profile()
+    spec = profile.magnetometer
+    gains = (np.eye(3) + np.diag(spec.scale_factor_error)) @ (np.eye(3) + np.asarray(spec.misalignment))
+    hold = (recording.time_s > release_time - 0.9) & (recording.time_s < release_time - 0.05)
+    attitude = truth.quaternion[np.searchsorted(truth.time_s, release_time - 0.5)]
+    realised = recording.magnetometer[hold].mean(axis=0) - gains @ rotation_matrix(attitude) @ np.array(profile.earth_field)
+    sd = np.array(fit["bias_sd_ut"]) * 1e-6
+    assert np.all(np.abs(np.array(fit["bias_ut"]) * 1e-6 - realised) < 3 * sd)
+    assert np.all(sd < 0.1 * BIAS_SD)
+    assert evaluate(rec, truth)["smoothed"]["attitude_rmse_deg"] < 3.0
+    bundled = REPO / "field_data" / "spillway_plunge"
+    truth = read_truth_csv(bundled / "truth.csv")
+    held = reconstruct(read_recording(bundled / "recording.h5"), field, truth.position[np.searchsorted(truth.time_s, 1.0)],
+                       release_time=1.0, field_time_offset=-1.0, baselines=False)
+    assert held.diagnostics.hard_iron is None
+    assert evaluate(held, truth)["smoothed"]["attitude_rmse_deg"] > 3.0

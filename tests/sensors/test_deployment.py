@@ -119,3 +119,51 @@ def test_a_scrape_shorter_than_the_detectors_minimum_is_not_expected():
         row = {"t_start": 0.05, "t_end": 0.05 + duration}
         _scrape_resolution(row, reading)
         assert row["resolution"] == expected and row["resolvable"] == (expected == "")
+
+
+def test_handling_turns_the_body_in_place_about_x_then_y():
+    """``[deployment] handling_turns``: whole turns about body x, then body y, ending at the
+    release attitude; the rates are those of the attitudes (their finite differences), start and
+    end at zero, and their derivatives are the rates' own."""
+    from scipy.spatial.transform import Rotation
+
+    from sensorfish.sensors.deployment import _handling
+
+    rate = 2000.0
+    state0 = np.zeros(13)
+    state0[0:3] = (1.0, 2.0, -3.0)
+    state0[3:7] = Rotation.from_euler("xyz", [10.0, -20.0, 30.0], degrees=True).as_quat()
+    state0[7:10] = (5.0, 0.0, 0.0)
+    states, derivatives = _handling(state0, 2, rate)
+    assert states.shape == (2 * 2 * int(rate), 13)
+    assert np.all(states[:, 0:3] == state0[0:3]) and np.all(states[:, 7:10] == 0.0)
+    attitudes = Rotation.from_quat(states[:, 3:7])
+    # the step from the last row to the release attitude is one sample's turn at rest
+    assert (attitudes[-1].inv() * Rotation.from_quat(state0[3:7])).magnitude() < 1e-6
+    assert np.allclose(states[[0, -1], 10:13], 0.0, atol=1e-3)
+    per_axis = states.shape[0] // 2
+    for k in range(2):
+        rows = slice(k * per_axis, (k + 1) * per_axis)
+        turned = np.sum(states[rows, 10 + k]) / rate
+        assert turned == pytest.approx(2 * 2 * np.pi, rel=1e-9)
+        assert np.all(states[rows, 10 + (1 - k)] == 0.0) and np.all(states[rows, 12] == 0.0)
+    # body rates from the attitudes: the turn between rows over the step, at the midpoint
+    steps = (attitudes[:-1].inv() * attitudes[1:]).as_rotvec() * rate
+    midpoint = 0.5 * (states[:-1, 10:13] + states[1:, 10:13])
+    assert np.max(np.abs(steps - midpoint)) < 1e-6 * np.max(np.abs(midpoint)) + 1e-9
+    rate_change = np.diff(states[:, 10:13], axis=0) * rate
+    assert np.max(np.abs(rate_change - 0.5 * (derivatives[:-1, 10:13] + derivatives[1:, 10:13]))) < 1e-3
+
+
+@pytest.mark.parametrize("value", [1.5, -1, "2"])
+def test_handling_turns_must_be_a_whole_number(value):
+    from dataclasses import replace
+
+    from sensorfish.errors import InputError
+    from sensorfish.scenario import load_scenario
+    from sensorfish.sensors.deployment import deployment_spec
+
+    scenario = load_scenario(REPO / "field_data" / "scenarios" / "spillway_plunge.toml")
+    raw = {**scenario.raw, "deployment": {**scenario.raw["deployment"], "handling_turns": value}}
+    with pytest.raises(InputError, match="handling_turns"):
+        deployment_spec(replace(scenario, raw=raw))

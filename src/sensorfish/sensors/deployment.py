@@ -40,7 +40,11 @@ detector's default thresholds, copied here as constants because this layer may n
 * shear — always resolvable (the exposure is the tracker's strain rate; the detector sees
   the spin it causes).
 
-``[deployment]`` keys (all optional): ``pipe_duration`` (s, device held at rest at the release
+``[deployment]`` keys (all optional): ``handling_turns`` (full turns about the body x axis
+and then as many about the body y axis at the release point before the pipe hold, one turn a
+second with the rate rising and falling smoothly, as a field crew turns a probe by hand before
+it goes in: what lets a reconstruction fit the magnetometer's hard iron, which the heading of a
+short passage rests on; default 0), ``pipe_duration`` (s, device held at rest at the release
 point, e.g. in the release pipe), ``tailrace_duration`` (s, device drifting at its exit
 velocity and attitude after leaving the field through an outlet; a device that left the
 domain any other way is not extended), ``contact_duration`` (s, default 1e-3),
@@ -68,7 +72,7 @@ from .instrument import kinematics_from_states, load_profile, simulate_recording
 from .recording import Recording, write_recording_csv, write_recording_hdf5
 
 STANDARD_GRAVITY = 9.80665
-DEPLOYMENT_KEYS = {"pipe_duration": "s", "tailrace_duration": "s", "contact_duration": "s", "release": "index",
+DEPLOYMENT_KEYS = {"handling_turns": "integer", "pipe_duration": "s", "tailrace_duration": "s", "contact_duration": "s", "release": "index",
                    "label": "text", "flow_error_rms": "m/s", "flow_error_wavelength": "m", "flow_error_seed": "integer"}
 TRUTH_EVENT_KINDS = {"strike": "strike", "scrape": "scrape", "shear": "shear", "pressure_nadir": "pressure_nadir"}
 
@@ -89,6 +93,7 @@ PEAK_SEARCH_AFTER_S = 2.5e-3
 
 @dataclass(frozen=True)
 class DeploymentSpec:
+    handling_turns: int = 0
     pipe_duration: float = 0.0
     tailrace_duration: float = 0.0
     contact_duration: float = 1.0e-3
@@ -113,7 +118,7 @@ def deployment_spec(scenario) -> DeploymentSpec:
         if isinstance(value, bool) or not isinstance(value, (int, float)) or not np.isfinite(value) or value < 0:
             raise InputError(f"{source}: [deployment] {key} must be a non-negative number ({DEPLOYMENT_KEYS[key]}), "
                              f"got {value!r}")
-    for key in ("release", "flow_error_seed"):
+    for key in ("release", "flow_error_seed", "handling_turns"):
         if key in values and int(values[key]) != values[key]:
             raise InputError(f"{source}: [deployment] {key} must be an integer")
     spec = DeploymentSpec(**values)
@@ -175,11 +180,46 @@ def _spread_impulses(time, states, derivatives, contacts, contact_duration):
     return derivatives
 
 
-def _extend(time, states, derivatives, pressure, pipe_duration, tailrace_duration, rate, gravity, density):
-    """Hold before the release (at the release pressure) and drift after the exit (constant velocity,
-    pressure changing hydrostatically from the exit value)."""
+def _handling(state0, turns, rate):
+    """States and derivatives of ``turns`` full turns about the body x axis and then as many
+    about the body y axis, in place at ``state0``'s position, ending at its attitude (module
+    docstring). Each axis takes ``turns`` seconds, ``theta = 2 pi turns (u - sin(2 pi u) / 2 pi)``
+    with ``u`` the fraction of it done, so the rate rises from and falls to zero."""
+    from scipy.spatial.transform import Rotation
+
+    per_axis = max(2, int(round(turns * rate)))
+    u = np.arange(per_axis) / per_axis
+    mean_rate = 2.0 * np.pi  # rad/s: one turn a second
+    angle = 2.0 * np.pi * turns * (u - np.sin(2.0 * np.pi * u) / (2.0 * np.pi))
+    angle_rate = mean_rate * (1.0 - np.cos(2.0 * np.pi * u))
+    angle_acceleration = mean_rate * (2.0 * np.pi / turns) * np.sin(2.0 * np.pi * u)
+    # the body turned about its own axes is the release attitude turned by them first: the x
+    # turns end at identity, so the y turns follow from the release attitude itself
+    release = Rotation.from_quat(state0[3:7])
+    states = np.repeat(state0[None, :], 2 * per_axis, axis=0)
+    derivatives = np.zeros_like(states)
+    states[:, 7:13] = 0.0
+    for k, axis in enumerate(np.eye(3)[:2]):
+        rows = slice(k * per_axis, (k + 1) * per_axis)
+        states[rows, 3:7] = (release * Rotation.from_rotvec(np.outer(angle, axis))).as_quat()
+        states[rows, 10:13] = np.outer(angle_rate, axis)
+        derivatives[rows, 10:13] = np.outer(angle_acceleration, axis)
+    return states, derivatives
+
+
+def _extend(time, states, derivatives, pressure, pipe_duration, tailrace_duration, rate, gravity, density,
+            handling_turns=0):
+    """Turns by hand and a hold before the release (at the release pressure) and a drift after the
+    exit (constant velocity, pressure changing hydrostatically from the exit value)."""
     parts_t, parts_s, parts_d, parts_p = [], [], [], []
     g = float(np.linalg.norm(gravity))
+    if handling_turns > 0:
+        turned, turned_derivatives = _handling(states[0], handling_turns, rate)
+        start = time[0] - pipe_duration - 2.0 * handling_turns
+        parts_t.append(start + np.arange(turned.shape[0]) * (2.0 * handling_turns / turned.shape[0]))
+        parts_s.append(turned)
+        parts_d.append(turned_derivatives)
+        parts_p.append(np.full(turned.shape[0], pressure[0]))
     if pipe_duration > 0:
         n = max(2, int(round(pipe_duration * rate)))
         t = time[0] - pipe_duration + np.arange(n) * (pipe_duration / n)
@@ -239,7 +279,7 @@ def synthesise_deployment(scenario, seed: int = 0, profile=None) -> Deployment:
     tailrace = spec.tailrace_duration if track.status == "exited" else 0.0
     time, states, derivatives, pressure = _extend(
         track.time, track.states, derivatives, track.pressure, spec.pipe_duration, tailrace, rate,
-        gravity, scenario.fluid.density)
+        gravity, scenario.fluid.density, spec.handling_turns)
     kinematics = kinematics_from_states(time - time[0], states, derivatives,
                                         pressure=pressure - exposure.atmospheric_pressure)
     profile = load_profile() if profile is None else profile
