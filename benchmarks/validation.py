@@ -1230,7 +1230,7 @@ diagnosis):
   in the field, its heading resting on the magnetometer's hard iron, whose 4 uT prior is about 10
   deg of heading; 1.3 deg with the device's hard iron known, but its probe is held still before
   release, so the fit from the turning before release that brings `strong_shear` from 4.2 to
-  2.6 deg has nothing to fit; round 26) and `kaplan_strikes_saturated` (4.9 deg, from the
+  2.6 deg has nothing to fit; recorded with two turns by hand before the hold, 0.8 deg; round 26) and `kaplan_strikes_saturated` (4.9 deg, from the
   saturating strikes). "One third of the better baseline" is not met: on `kaplan_cfd_error` the
   smoother is 0.14 m against the model-only baseline's 0.14 m (0.09 m on the baseline's own span;
   the IMU sees the flow error only through its change along the path), and over twelve Kaplan
