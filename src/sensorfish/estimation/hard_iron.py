@@ -71,15 +71,14 @@ def distinct_directions(vectors, min_separation_deg: float) -> np.ndarray:
 
 def fit_hard_iron(time_s, magnetometer, valid, block_samples: int, block_variance: float, bias_sd: float,
                   scale_sd: float, min_separation_deg: float = 2.0, useful_fraction: float = 0.7,
-                  max_residual_ratio: float = 2.0,
-                  iterations: int = 30) -> HardIronFit | None:
+                  max_residual_ratio: float = 2.0, iterations: int = 30) -> HardIronFit | None:
     """The hard iron and gains from the samples of ``magnetometer`` (N, 3; T) flagged ``valid``,
     or None where the turning does not inform the hard iron (see the module docstring).
 
     ``block_variance`` (T^2) is the variance per axis of a mean over ``block_samples`` samples
-    (noise, quantisation and the calibration floor: ``navigation._mag_mean_variance``), which
-    over the field's magnitude squared is the variance of each block's residual ``r_j``; ``bias_sd`` (T) and ``scale_sd`` are the priors
-    (zero mean).
+    (noise, quantisation and the calibration floor: ``navigation._mag_mean_variance``); over the
+    field's magnitude squared it is the variance of each block's residual ``r_j``. ``bias_sd``
+    (T) and ``scale_sd`` are the priors (zero mean).
     """
     magnetometer = np.asarray(magnetometer, dtype=float)
     valid = np.asarray(valid, dtype=bool)

@@ -411,9 +411,8 @@ def _still_gyro_bias(time_s, gyro, flags, s0, settings: FilterSettings, gyro_noi
 def _hard_iron(time_s, mag, valid_m, s0, settings: FilterSettings, par, sample_rate_hz: float):
     """The magnetometer's hard iron and gains from the samples ``[release - hard_iron_period_s,
     release - 0.02 s)`` (:func:`hard_iron.fit_hard_iron`), or None where they do not inform it.
-    Blocks of 8 ms: a probe
-    spun at the gyro's 2000 deg/s turns 16 deg in one, and longer means than that shorten the
-    field they average (32 samples: residuals twice as large on ``strong_shear``)."""
+    Blocks of 8 ms: a probe spun at the gyro's 2000 deg/s turns 16 deg in one, and longer means
+    shorten the field they average (32 samples: residuals twice as large on ``strong_shear``)."""
     indices = _before_release(time_s, s0, settings.hard_iron_period_s)
     if indices is None:
         return None
