@@ -83,14 +83,10 @@ def fit_hard_iron(time_s, magnetometer, valid, block_samples: int, block_varianc
     magnetometer = np.asarray(magnetometer, dtype=float)
     valid = np.asarray(valid, dtype=bool)
     n_blocks = magnetometer.shape[0] // block_samples
-    if n_blocks < 7:
-        return None
     cut = n_blocks * block_samples
     whole = valid[:cut].reshape(n_blocks, block_samples).all(axis=1)
     means = magnetometer[:cut].reshape(n_blocks, block_samples, 3).mean(axis=1)[whole]
     starts = np.flatnonzero(whole) * block_samples
-    if means.shape[0] < 7:
-        return None
     taken = distinct_directions(means, min_separation_deg)
     m = means[taken]
     if m.shape[0] < 7:  # fewer residuals than unknowns

@@ -408,23 +408,28 @@ def _still_gyro_bias(time_s, gyro, flags, s0, settings: FilterSettings, gyro_noi
             "t_end": float(time_s[hi - 1]), "samples": int(hi - lo)}
 
 
-def _hard_iron(time_s, mag, valid_m, s0, settings: FilterSettings, par, sample_rate_hz: float):
+def _hard_iron(time_s, mag, valid_m, s0, settings: FilterSettings, par, sample_rate_hz: float, memo: dict):
     """The magnetometer's hard iron and gains from the samples ``[release - hard_iron_period_s,
     release - 0.02 s)`` (:func:`hard_iron.fit_hard_iron`), or None where they do not inform it.
     Blocks of 8 ms: a probe spun at the gyro's 2000 deg/s turns 16 deg in one, and longer means
-    shorten the field they average (32 samples: residuals twice as large on ``strong_shear``)."""
+    shorten the field they average (32 samples: residuals twice as large on ``strong_shear``). The
+    runs of one reconstruction share the fit through ``memo`` where its inputs agree (the
+    model-error candidates do; the perturbed re-runs change the floor in ``block_variance``)."""
     indices = _before_release(time_s, s0, settings.hard_iron_period_s)
     if indices is None:
         return None
     lo, hi = indices
     block = max(1, int(round(0.008 * sample_rate_hz)))
     block_variance = float(nav._mag_mean_variance(par, block / sample_rate_hz, block))
-    return fit_hard_iron(time_s[lo:hi], mag[lo:hi], valid_m[lo:hi], block, block_variance,
-                         settings.magnetometer_bias_sd, settings.magnetometer_scale_sd)
+    key = ("hard_iron", lo, hi, block, block_variance, settings.magnetometer_bias_sd, settings.magnetometer_scale_sd)
+    if key not in memo:
+        memo[key] = fit_hard_iron(time_s[lo:hi], mag[lo:hi], valid_m[lo:hi], block, block_variance,
+                                  settings.magnetometer_bias_sd, settings.magnetometer_scale_sd)
+    return memo[key]
 
 
 def _initial_attitude(recording, field, release, t_field, valid_acc, s0, n, earth_field, gravity, use_mag, lever,
-                      gyro_bias, mean_acceleration=None, mag_delay_s=0.0, mag_bias=None, mag_scale=None):
+                      gyro_bias, mag_bias, mag_scale, mean_acceleration=None, mag_delay_s=0.0):
     """In-motion alignment over the first ``n`` samples after release (TRIAD; Black 1964).
 
     The gyro carries every sample's specific force and magnetic field back to the body axes
@@ -435,8 +440,8 @@ def _initial_attitude(recording, field, release, t_field, valid_acc, s0, n, eart
     ``DV/Dt - g`` at the release point, or with ``mean_acceleration - g`` when the model's
     mean inertial acceleration over the window is given (the second pass of :func:`reconstruct`).
     ``lever`` is the accelerometer's position in body axes (:func:`_carried_means`); the gyro's
-    samples are corrected by ``gyro_bias`` (rad/s); the magnetometer reads ``mag_delay_s`` late and
-    is corrected by ``mag_bias`` (T) and ``mag_scale`` (its gain errors) where they are known.
+    samples are corrected by ``gyro_bias`` (rad/s), the magnetometer's by ``mag_bias`` (T) and
+    ``mag_scale`` (its gain errors), and it reads ``mag_delay_s`` late.
     """
     flow = np.empty(FLOW_SIZE)
     status = sample_flow(field, np.asarray(release, float), float(t_field), flow)
@@ -453,10 +458,8 @@ def _initial_attitude(recording, field, release, t_field, valid_acc, s0, n, eart
     at_release = np.zeros(nav.NOM)
     at_release[nav.N_E + 3] = 1.0
     at_release[nav.N_BG:nav.N_BG + 3] = gyro_bias
-    if mag_bias is not None:
-        at_release[nav.N_BM:nav.N_BM + 3] = mag_bias
-    if mag_scale is not None:
-        at_release[nav.N_SM:nav.N_SM + 3] = mag_scale
+    at_release[nav.N_BM:nav.N_BM + 3] = mag_bias
+    at_release[nav.N_SM:nav.N_SM + 3] = mag_scale
     mag_valid = (np.all(np.isfinite(recording.magnetometer), axis=1) if use_mag
                  else np.zeros(recording.time_s.shape[0], dtype=bool))
     f_body, m_body, count_f, count_m = _carried_means(
@@ -521,7 +524,7 @@ def reconstruct(recording, field, release, *, body=None, fluid=None, settings: F
                    release_sigma_m=release_sigma_m, release_velocity=release_velocity,
                    release_velocity_sigma_m_s=release_velocity_sigma_m_s, waypoints=waypoints, impacts=impacts,
                    field_time_offset=field_time_offset, initial_quaternion=initial_quaternion,
-                   contact_memo={})
+                   memo={})
     errors = settings.strike_impulse_errors
 
     def under(error, with_baselines):
@@ -647,10 +650,13 @@ def _reconstruct_at(recording, field, release, *, body=None, fluid=None, setting
                     release_sigma_m: float = 0.05, release_velocity=None, release_velocity_sigma_m_s: float = 0.1,
                     waypoints=(), impacts=(), field_time_offset: float = 0.0,
                     initial_quaternion=None, baselines: bool = True, selection_s: float | None = None,
-                    contact_memo: dict | None = None):
+                    memo: dict | None = None):
     """:func:`reconstruct` with one set of settings; with ``selection_s``, over at most that long
     after the release. Returns (the reconstruction, whether it covers the whole recording).
-    ``contact_memo`` is shared by the runs of one :func:`reconstruct` (:class:`_StrikeImpulses`)."""
+    ``memo`` is shared by the runs of one :func:`reconstruct`: deterministic results they would
+    otherwise repeat, keyed by every input a run can change (:class:`_StrikeImpulses`'s contact
+    searches, :func:`_hard_iron`)."""
+    memo = {} if memo is None else memo
     body = body or sensor_fish()
     fluid = fluid or Fluid()
     started = _time.perf_counter()
@@ -746,13 +752,14 @@ def _reconstruct_at(recording, field, release, *, body=None, fluid=None, setting
     # initial state
     still = _still_gyro_bias(time_s, gyro, flags, s0, settings, inst.gyro_n, recording.sample_rate_hz)
     gyro_bias0 = np.zeros(3) if still is None else np.array(still["bias_rad_s"])
-    hard_iron = _hard_iron(time_s, mag, mag_readable, s0, settings, par, recording.sample_rate_hz) if use_mag else None
+    hard_iron = (_hard_iron(time_s, mag, mag_readable, s0, settings, par, recording.sample_rate_hz, memo)
+                 if use_mag else None)
     mag_bias0 = np.zeros(3) if hard_iron is None else np.array(hard_iron.bias_t)
     mag_scale0 = np.zeros(3) if hard_iron is None else np.array(hard_iron.scale_error)
     alignment = max(1, int(round(settings.alignment_s * recording.sample_rate_hz)))
     e0, flow_velocity = _initial_attitude(recording, field, release, t_field[s0], valid_acc, s0, alignment, earth,
-                                          inst.gravity, use_mag, inst.lever_a, gyro_bias0, mag_delay_s=mag_delay,
-                                          mag_bias=mag_bias0, mag_scale=mag_scale0)
+                                          inst.gravity, use_mag, inst.lever_a, gyro_bias0, mag_bias0, mag_scale0,
+                                          mag_delay_s=mag_delay)
     start_velocity = flow_velocity if release_velocity is None else release_velocity
     if initial_quaternion is not None:
         e0 = np.asarray(initial_quaternion, dtype=float) / np.linalg.norm(initial_quaternion)
@@ -766,8 +773,8 @@ def _reconstruct_at(recording, field, release, *, body=None, fluid=None, setting
             v_end = rotation_matrix(np.ascontiguousarray(states[-1, 3:7])).T @ states[-1, 7:10]
             mean_acceleration = (v_end - start_velocity) / (window[1] - window[0])
             e0, _ = _initial_attitude(recording, field, release, t_field[s0], valid_acc, s0, alignment, earth,
-                                      inst.gravity, use_mag, inst.lever_a, gyro_bias0, mean_acceleration,
-                                      mag_delay_s=mag_delay, mag_bias=mag_bias0, mag_scale=mag_scale0)
+                                      inst.gravity, use_mag, inst.lever_a, gyro_bias0, mag_bias0, mag_scale0,
+                                      mean_acceleration, mag_delay_s=mag_delay)
     nom0 = np.zeros(nav.NOM)
     nom0[nav.N_P:nav.N_P + 3] = release
     nom0[nav.N_E:nav.N_E + 4] = e0
@@ -822,7 +829,7 @@ def _reconstruct_at(recording, field, release, *, body=None, fluid=None, setting
 
     impulse_dv, impulse_var = np.zeros((n_samples, 3)), np.zeros(n_samples)
     strikes = _StrikeImpulses(settings, body, model, field, impact_intervals, epoch_time, t_field, field_time_offset,
-                              s0, M, impulse_dv, impulse_var, {} if contact_memo is None else contact_memo)
+                              s0, M, impulse_dv, impulse_var, memo)
 
     def filter_pass(k_start, n, nom_start, P_start, arrays):
         return nav.run_filter(

@@ -72,8 +72,9 @@ from .instrument import kinematics_from_states, load_profile, simulate_recording
 from .recording import Recording, write_recording_csv, write_recording_hdf5
 
 STANDARD_GRAVITY = 9.80665
-DEPLOYMENT_KEYS = {"handling_turns": "integer", "pipe_duration": "s", "tailrace_duration": "s", "contact_duration": "s", "release": "index",
-                   "label": "text", "flow_error_rms": "m/s", "flow_error_wavelength": "m", "flow_error_seed": "integer"}
+DEPLOYMENT_KEYS = {"handling_turns": "integer", "pipe_duration": "s", "tailrace_duration": "s", "contact_duration": "s",
+                   "release": "index", "label": "text", "flow_error_rms": "m/s", "flow_error_wavelength": "m",
+                   "flow_error_seed": "integer"}
 TRUTH_EVENT_KINDS = {"strike": "strike", "scrape": "scrape", "shear": "shear", "pressure_nadir": "pressure_nadir"}
 
 # Resolvability rule (module docstring): the event detector's defaults (sensorfish.events.config)
