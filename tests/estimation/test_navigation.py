@@ -110,7 +110,7 @@ def run_open_loop(field, nom0, gyro_rate, n_samples, jacobian_samples, impact=Fa
                           np.zeros(n_samples + 1), 0,
                           n_samples, E, jacobian_samples, nom0, np.eye(nav.NX), model, field, par,
                           np.array([0.012, 0.0, 0.0]), np.array([0.045, 0.0, 0.0]), np.zeros(3),
-                          np.zeros(0, dtype=np.int64), np.zeros((0, 3)), np.zeros(0), *out)
+                          np.zeros(0, dtype=np.int64), np.zeros((0, 3)), np.zeros(0), np.zeros(0), *out)
     assert done == E
     return out[1][1], out[4][0]
 

@@ -13,8 +13,8 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-
 from ..estimation.output import evaluate, write_sensitivity_csv, write_trajectory_csv
+from ..estimation.reconstruction import FilterSettings
 
 
 
@@ -37,6 +37,9 @@ def register(subparsers) -> None:
                    help="recovery point, m, at --recovery-time")
     p.add_argument("--recovery-time", type=float, default=None, help="s (default: the last sample)")
     p.add_argument("--recovery-sigma", type=float, default=0.1, help="1-sigma of the recovery point, m")
+    p.add_argument("--fixes", default=None, metavar="FIXES.csv",
+                   help="waypoints where the probe is known to have been: a CSV with columns time_s, x_m, y_m, z_m, "
+                        "sigma_m (recording clock; docs/reconstruction.md)")
     p.add_argument("--field-time-offset", type=float, default=None,
                    help="the field's clock at recording time 0, s (runner phase of a rotating field); "
                         "default: the recording's truth_start_time_s metadata, else 0")
@@ -52,8 +55,9 @@ def register(subparsers) -> None:
                    help="Coulomb friction coefficient of the probe on the field's solids (default 0.3)")
     p.add_argument("--model-error-scales", type=float, nargs="+", default=None, metavar="S",
                    help="candidate multipliers of the model-error and flow-error sigmas; the likeliest over the "
-                        "first 30 s whose smoothed disturbance stays within its sigma is used (default: 1 0.25; "
-                        "1 alone: no choice; docs/reconstruction.md)")
+                        "first 30 s whose smoothed disturbance stays within its sigma is used (default: "
+                        f"{' '.join(f'{s:g}' for s in FilterSettings.model_error_scales)}; 1 alone: no choice; "
+                        "docs/reconstruction.md)")
     p.add_argument("--truth", default=None, help="truth.csv (docs/reconstruction.md) for metrics.json")
     p.add_argument("--sensitivity", type=int, default=0, metavar="N",
                    help="re-run N times with the tuning settings perturbed by --sensitivity-sd and report how far "
@@ -73,7 +77,8 @@ def _impacts(recording):
 
 def run_reconstruct(args) -> int:
     from ..errors import InputError
-    from ..estimation import FilterSettings, PositionFix, read_truth_csv, reconstruct
+    from ..estimation import PositionFix, read_truth_csv, reconstruct
+    from ..estimation.fixes import read_position_fixes
     from ..estimation.metrics import to_json
     from ..fields.native import field_from_file
     from ..sensors.recording import read_recording
@@ -110,12 +115,13 @@ def run_reconstruct(args) -> int:
     if args.recovery is not None:
         t = float(recording.time_s[-1]) if args.recovery_time is None else args.recovery_time
         recovery = PositionFix(time_s=t, position=tuple(args.recovery), sigma_m=args.recovery_sigma)
+    waypoints = read_position_fixes(args.fixes) if args.fixes else ()
     truth = read_truth_csv(args.truth) if args.truth else None
     impacts = [] if args.no_impacts else _impacts(recording)
 
     def run(settings, baselines=True):
         return reconstruct(recording, field, tuple(args.release), settings=settings, release_time=args.release_time,
-                           recovery=recovery, release_sigma_m=args.release_sigma,
+                           recovery=recovery, waypoints=waypoints, release_sigma_m=args.release_sigma,
                            release_velocity=args.release_velocity,
                            release_velocity_sigma_m_s=args.release_velocity_sigma, impacts=impacts,
                            field_time_offset=offset, baselines=baselines)

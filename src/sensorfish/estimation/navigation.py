@@ -694,7 +694,7 @@ def run_filter(time, accel, gyro, gyro_measured, pressure, mag, valid_acc, valid
                mag_spin_gain, impact,
                rate_var, force_var, impulse_dv, impulse_var,
                s0, epoch_samples, n_epochs, jacobian_samples, nom0, P0, body, field, par,
-               lever_a, lever_p, earth_field, fix_epoch, fix_position, fix_variance,
+               lever_a, lever_p, earth_field, fix_epoch, fix_position, fix_variance, fix_offset,
                nom_prior, nom_post, P_prior, P_post, Phi, corrections, nis, log_det_S, accepted, model_ok, omega_out):
     """Forward pass over ``n_epochs`` epochs from sample ``s0``; fills the output arrays.
 
@@ -713,6 +713,8 @@ def run_filter(time, accel, gyro, gyro_measured, pressure, mag, valid_acc, valid
     transverse axes turn several times an epoch and are filtered (``saturation.py``): the
     magnetometer's are compared at the epoch's last sample alone, through the filter's response
     ``mag_spin_gain[i]`` (Re, Im) at the spin frequency (:func:`spinning_magnetometer_model`).
+    A position fix ``j`` (``fix_position[j]``, variance ``fix_variance[j]`` per axis) is applied at
+    the end of epoch ``fix_epoch[j]``, ``fix_offset[j]`` seconds before its own time.
     Returns the number of epochs completed (``n_epochs`` unless the state or covariance
     became non-finite, which stops the pass).
     """
@@ -1042,16 +1044,24 @@ def run_filter(time, accel, gyro, gyro_measured, pressure, mag, valid_acc, valid
             accepted[k + 1, GROUP_MAG_SPIN] = 1 if ok else 0
             nis[k + 1, GROUP_MAG_SPIN] = value
             log_det_S[k + 1, GROUP_MAG_SPIN] = log_det
-        # position fixes at this epoch
+        # position fixes at this epoch, compared at their own time tau after it: p + tau p' to first
+        # order, whose Jacobian is I + tau times the position rows of F (a fix half an epoch off
+        # the epoch's end is ~8 mm off per m/s of the probe's speed)
         while fix_next < fix_epoch.shape[0] and fix_epoch[fix_next] == k + 1:
+            tau = fix_offset[fix_next]
+            system_matrix(Jp, Ju, omega_a, nom, par[PAR_TAU_D], par[PAR_TAU_V], F, gyro_measured[i_end], False)
+            Q = rotation_matrix(nom[N_E:N_E + 4])
             for r in range(3):
                 for c in range(NX):
-                    H3[r, c] = 0.0
-                H3[r, X_P + r] = 1.0
+                    H3[r, c] = tau * F[X_P + r, c]
+                H3[r, X_P + r] += 1.0
                 for c in range(3):
                     R3[r, c] = 0.0
                 R3[r, r] = fix_variance[fix_next]
-                y3[r] = fix_position[fix_next, r] - nom[N_P + r] - dx[X_P + r]
+            dHx = H3 @ dx
+            for r in range(3):
+                position_rate = Q[0, r] * nom[N_V] + Q[1, r] * nom[N_V + 1] + Q[2, r] * nom[N_V + 2]
+                y3[r] = fix_position[fix_next, r] - nom[N_P + r] - tau * position_rate - dHx[r]
             ok, value, log_det = joseph_update(dx, P, y3, H3, R3, par[PAR_GATE_3])
             accepted[k + 1, GROUP_FIX] = 1 if ok else 0
             nis[k + 1, GROUP_FIX] = value

@@ -476,6 +476,19 @@ def _initial_attitude(recording, field, release, t_field, valid_acc, s0, n, eart
     return e, velocity
 
 
+def _check_fix(name, fix: PositionFix, release_time: float, end_time: float) -> None:
+    """InputError unless ``fix`` is a finite position with a positive sigma, timed between the
+    release and the recording's last sample."""
+    position = np.asarray(fix.position, dtype=float)
+    if position.shape != (3,) or not np.all(np.isfinite(position)):
+        raise InputError(f"{name}: position must be 3 finite numbers (m), got {fix.position!r}")
+    if not (math.isfinite(fix.sigma_m) and fix.sigma_m > 0):
+        raise InputError(f"{name}: sigma must be a positive number (m), got {fix.sigma_m!r}")
+    if not (math.isfinite(fix.time_s) and release_time < fix.time_s <= end_time):
+        raise InputError(f"{name}: time {fix.time_s!r} s is outside the reconstructed span, after the release "
+                         f"at {release_time:g} s up to the recording's last sample at {end_time:g} s")
+
+
 def reconstruct(recording, field, release, *, body=None, fluid=None, settings: FilterSettings | None = None,
                 release_time: float | None = None, recovery: PositionFix | None = None,
                 release_sigma_m: float = 0.05, release_velocity=None, release_velocity_sigma_m_s: float = 0.1,
@@ -813,15 +826,20 @@ def _reconstruct_at(recording, field, release, *, body=None, fluid=None, setting
         P0[nav.X_V:nav.X_V + 3, nav.X_DV:nav.X_DV + 3] = Q0 @ flow_cov
         P0[nav.X_DV:nav.X_DV + 3, nav.X_V:nav.X_V + 3] = (Q0 @ flow_cov).T
 
-    fixes = sorted(([recovery] if recovery is not None else []) + list(waypoints), key=lambda f: f.time_s)
+    named = ([("the recovery fix", recovery)] if recovery is not None else []) + [
+        (f"waypoint {j + 1}", fix) for j, fix in enumerate(waypoints)]
+    for name, fix in named:
+        _check_fix(name, fix, release_time, float(time_s[-1]))
+    fixes = sorted((fix for _, fix in named), key=lambda f: f.time_s)
     epoch_time = time_s[s0 + M * np.arange(n_epochs + 1)]
     if not whole:
         fixes = [f for f in fixes if f.time_s <= epoch_time[-1]]
-    fix_epoch = np.array([int(np.argmin(np.abs(epoch_time - f.time_s))) for f in fixes], dtype=np.int64)
+    # each fix at the epoch nearest its time (never the release's, which is the initial state),
+    # compared there at its own time (run_filter)
+    fix_epoch = np.array([max(1, int(np.argmin(np.abs(epoch_time - f.time_s)))) for f in fixes], dtype=np.int64)
+    fix_offset = np.array([f.time_s for f in fixes], dtype=float) - epoch_time[fix_epoch]
     fix_position = np.array([f.position for f in fixes], dtype=float).reshape(-1, 3)
     fix_variance = np.array([f.sigma_m**2 for f in fixes], dtype=float)
-    if np.any(fix_epoch < 1):
-        raise InputError("a position fix falls on the release epoch; give it as the release point instead")
 
     E = n_epochs
     out = _epoch_arrays(E)
@@ -836,7 +854,7 @@ def _reconstruct_at(recording, field, release, *, body=None, fluid=None, setting
             t_field, accel, gyro_filled, gyro_measured, pressure, mag, valid_acc, valid_p, valid_m, axial_acc, axial_mag,
             mag_spin_gain, impact, rate_var, force_var, impulse_dv, impulse_var,
             s0 + k_start * M, M, n, settings.jacobian_samples, nom_start, P_start, model, field, par,
-            inst.lever_a, inst.lever_p, earth, fix_epoch - k_start, fix_position, fix_variance,
+            inst.lever_a, inst.lever_p, earth, fix_epoch - k_start, fix_position, fix_variance, fix_offset,
             arrays["nom_prior"], arrays["nom_post"], arrays["P_prior"], arrays["P_post"], arrays["Phi"],
             arrays["corrections"], arrays["nis"], arrays["log_det_S"], arrays["accepted"], arrays["model_ok"],
             arrays["omega_out"])
