@@ -477,8 +477,8 @@ def _initial_attitude(recording, field, release, t_field, valid_acc, s0, n, eart
 
 
 def _check_fix(name, fix: PositionFix, release_time: float, end_time: float) -> None:
-    """InputError unless ``fix`` is a finite position with a positive sigma, timed between the
-    release and the recording's last sample."""
+    """InputError unless ``fix`` is a finite position with a positive sigma, timed after the
+    release and at most ``end_time``."""
     position = np.asarray(fix.position, dtype=float)
     if position.shape != (3,) or not np.all(np.isfinite(position)):
         raise InputError(f"{name}: position must be 3 finite numbers (m), got {fix.position!r}")
@@ -486,7 +486,7 @@ def _check_fix(name, fix: PositionFix, release_time: float, end_time: float) -> 
         raise InputError(f"{name}: sigma must be a positive number (m), got {fix.sigma_m!r}")
     if not (math.isfinite(fix.time_s) and release_time < fix.time_s <= end_time):
         raise InputError(f"{name}: time {fix.time_s!r} s is outside the reconstructed span, after the release "
-                         f"at {release_time:g} s up to the recording's last sample at {end_time:g} s")
+                         f"at {release_time:g} s up to one sample after the recording's last ({end_time:g} s)")
 
 
 def reconstruct(recording, field, release, *, body=None, fluid=None, settings: FilterSettings | None = None,
@@ -829,7 +829,7 @@ def _reconstruct_at(recording, field, release, *, body=None, fluid=None, setting
     named = ([("the recovery fix", recovery)] if recovery is not None else []) + [
         (f"waypoint {j + 1}", fix) for j, fix in enumerate(waypoints)]
     for name, fix in named:
-        _check_fix(name, fix, release_time, float(time_s[-1]))
+        _check_fix(name, fix, release_time, float(2.0 * time_s[-1] - time_s[-2]))
     fixes = sorted((fix for _, fix in named), key=lambda f: f.time_s)
     epoch_time = time_s[s0 + M * np.arange(n_epochs + 1)]
     if not whole:
