@@ -201,13 +201,19 @@ def test_the_cli_reports_the_fit(tmp_path, capsys):
     truth = read_truth_csv(REPO / "field_data" / "strong_shear" / "truth.csv")
     release = truth.position[np.searchsorted(truth.time_s, 1.0)]
     out = tmp_path / "o"
-    code = main(["reconstruct", str(REPO / "field_data" / "strong_shear" / "recording.h5"), "--field",
+    arguments = ["reconstruct", str(REPO / "field_data" / "strong_shear" / "recording.h5"), "--field",
                  str(REPO / "field_data" / "scenarios" / "shear_layer.h5"), "--release", *map(str, release),
-                 "--release-time", "1.0", "--field-time-offset", "-1.0", "--out", str(out)])
-    assert code == 0
+                 "--release-time", "1.0", "--field-time-offset", "-1.0", "--out", str(out)]
+    assert main(arguments) == 0
     assert "magnetometer hard iron from the turning before release" in capsys.readouterr().out
     fit = json.loads((out / "diagnostics.json").read_text())["hard_iron"]
     assert fit["blocks"] >= 7 and len(fit["bias_ut"]) == 3
+    # the search switched off, and a negative period refused
+    assert main(arguments + ["--hard-iron-period", "0"]) == 0
+    assert "hard iron" not in capsys.readouterr().out
+    assert json.loads((out / "diagnostics.json").read_text())["hard_iron"] is None
+    assert main(arguments + ["--hard-iron-period", "-1"]) != 0
+    assert "hard_iron_period_s" in capsys.readouterr().err
 
 
 def test_turning_the_probe_by_hand_before_release_gives_the_spillway_its_heading(tmp_path):

@@ -45,6 +45,9 @@ def register(subparsers) -> None:
                         "default: the recording's truth_start_time_s metadata, else 0")
     p.add_argument("--epoch-samples", type=int, default=None, help="IMU samples per filter epoch")
     p.add_argument("--no-magnetometer", action="store_true", help="do not use the magnetometer")
+    p.add_argument("--hard-iron-period", type=float, default=None, metavar="S",
+                   help="seconds before the release searched for the probe turning, which gives the magnetometer's "
+                        f"hard iron (default {FilterSettings.hard_iron_period_s:g}; 0: not used)")
     p.add_argument("--no-impacts", action="store_true", help="do not inflate process noise at detected events")
     p.add_argument("--no-strike-impulses", action="store_true",
                    help="do not predict strikes' velocity changes from the contact law (the field's solids are not "
@@ -105,6 +108,8 @@ def run_reconstruct(args) -> int:
         options["jacobian_samples"] = math.gcd(args.epoch_samples, 8)
     if args.no_magnetometer:
         options["use_magnetometer"] = False
+    if args.hard_iron_period is not None:
+        options["hard_iron_period_s"] = args.hard_iron_period
     if args.model_error_scales is not None:
         options["model_error_scales"] = tuple(args.model_error_scales)
     settings = FilterSettings(**options)
