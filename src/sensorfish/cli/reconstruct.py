@@ -10,6 +10,7 @@ Layouts: ``docs/reconstruction.md``.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from pathlib import Path
 
@@ -43,6 +44,9 @@ def register(subparsers) -> None:
     p.add_argument("--field-time-offset", type=float, default=None,
                    help="the field's clock at recording time 0, s (runner phase of a rotating field); "
                         "default: the recording's truth_start_time_s metadata, else 0")
+    p.add_argument("--settings", default=None, metavar="FILTER.toml",
+                   help="filter settings: a [filter] table of FilterSettings fields (SI; docs/reconstruction.md, "
+                        "Settings); the options below override it")
     p.add_argument("--epoch-samples", type=int, default=None, help="IMU samples per filter epoch")
     p.add_argument("--no-magnetometer", action="store_true", help="do not use the magnetometer")
     p.add_argument("--hard-iron-period", type=float, default=None, metavar="S",
@@ -112,7 +116,12 @@ def run_reconstruct(args) -> int:
         options["hard_iron_period_s"] = args.hard_iron_period
     if args.model_error_scales is not None:
         options["model_error_scales"] = tuple(args.model_error_scales)
-    settings = FilterSettings(**options)
+    if args.settings:
+        from ..estimation.settings_file import read_filter_settings
+
+        settings = read_filter_settings(args.settings, **options)
+    else:
+        settings = FilterSettings(**options)
     offset = args.field_time_offset
     if offset is None:
         offset = float(recording.metadata.get("truth_start_time_s", 0.0))
@@ -141,7 +150,9 @@ def run_reconstruct(args) -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     write_trajectory_csv(result.smoothed, out / "trajectory.csv")
-    to_json(result.diagnostics.as_dict(), out / "diagnostics.json")
+    # the settings of the reported run: the chosen model error's, or a branch re-run's perturbed ones
+    to_json({**result.diagnostics.as_dict(), "settings": dataclasses.asdict(result.settings)},
+            out / "diagnostics.json")
     d = result.diagnostics
     print(f"{args.recording}: {d.epochs_completed}/{d.epochs} epochs, "
           f"rejected {sum(d.rejected.values())} measurement groups; wrote {out / 'trajectory.csv'}")

@@ -203,6 +203,11 @@ class FilterSettings:
                              f"from {STRIKE_IMPULSE_ERRORS}, got {errors!r}")
         if not (isinstance(self.contact_restitution, (int, float)) and 0.0 <= self.contact_restitution <= 1.0):
             raise InputError(f"filter setting contact_restitution must be in [0, 1], got {self.contact_restitution!r}")
+        if self.earth_field is not None and not (
+                isinstance(self.earth_field, tuple) and len(self.earth_field) == 3
+                and all(isinstance(v, (int, float)) and math.isfinite(v) for v in self.earth_field)):
+            raise InputError(f"filter setting earth_field must be None or 3 finite numbers (T, inertial), "
+                             f"got {self.earth_field!r}")
         if not 0.0 < self.gate_probability <= 1.0:
             raise InputError(f"filter setting gate_probability must be in (0, 1], got {self.gate_probability}")
 
