@@ -5,6 +5,8 @@ from __future__ import annotations
 import json
 import math
 
+import numpy as np
+
 from ..sensors import units as u
 from ..sensors.recording import read_recording
 from ..sensors.summary import RecordingSummary, summarise_recording
@@ -72,6 +74,7 @@ def summary_document(summary: RecordingSummary, path: str) -> dict:
         "duplicate_time_samples": summary.duplicate_time_samples,
         "non_monotonic_samples": summary.non_monotonic_samples,
         "nan_samples": summary.nan_samples,
+        "steady_spans": [{"t_start_s": span.t_start, "t_end_s": span.t_end} for span in summary.steady_spans],
     }
 
 
@@ -99,6 +102,14 @@ def run_info(args) -> int:
         lines.append(f"  after t = {gap['after_time_s']:.6f} s: {gap['duration_s']:.6g} s")
     lines.append(f"duplicate timestamps: {document['duplicate_time_samples']}  "
                  f"non-monotonic: {document['non_monotonic_samples']}  NaN samples: {document['nan_samples']}")
+    spans = document["steady_spans"]
+    lines.append("steady (no turning, no change of specific force; at rest or drifting uniformly): "
+                 + (", ".join(f"{span['t_start_s']:.3f}-{span['t_end_s']:.3f} s" for span in spans) or "none"))
+    last = float(np.nanmax(rec.time_s))
+    held = [span for span in spans if span["t_end_s"] < last - 0.1]
+    if held:
+        lines.append(f"  a hold before release ends at {held[0]['t_end_s']:.3f} s "
+                     "(sensorfish reconstruct --release-time, if the probe was released then)")
     print("\n".join(lines))
     return 0
 

@@ -33,6 +33,14 @@ class Gap:
 
 
 @dataclass(frozen=True)
+class SteadySpan:
+    """A span in which the IMU reads steady: no turning and no change of specific force."""
+
+    t_start: float  # s, first sample of the span
+    t_end: float  # s, last sample of the span
+
+
+@dataclass(frozen=True)
 class RecordingSummary:
     n_samples: int
     duration_s: float  # last minus first finite timestamp
@@ -48,6 +56,7 @@ class RecordingSummary:
     non_monotonic_samples: int
     nan_samples: int
     metadata: Mapping[str, str]
+    steady_spans: tuple[SteadySpan, ...] = ()  # steady_spans(): a hold before release, a drift at constant velocity
 
 
 def _range(values: np.ndarray) -> ChannelRange:
@@ -55,6 +64,48 @@ def _range(values: np.ndarray) -> ChannelRange:
     if finite.size == 0:
         return ChannelRange(float("nan"), float("nan"), float("nan"))
     return ChannelRange(float(finite.min()), float(finite.max()), float(finite.mean()))
+
+
+def steady_spans(rec: Recording, min_duration_s: float = 0.25, block_s: float = 0.008,
+                 max_rate_change: float = 0.05, max_force_change: float = 1.5,
+                 max_gyro_bias: float = 0.1) -> tuple[SteadySpan, ...]:
+    """Spans of at least ``min_duration_s`` over which every ``block_s`` mean of the gyro stays within
+    ``max_rate_change`` (rad/s) and of the accelerometer within ``max_force_change`` (m/s^2) of the
+    span's first block, per axis, with no flagged sample, that first block's gyro mean within
+    ``max_gyro_bias`` (rad/s; a MEMS gyro's bias, not a turn) of zero.
+
+    The IMU cannot tell rest from uniform motion, so a span is a hold (the probe in its release
+    pipe, where the gyro bias and the release time come from) or a drift at constant velocity
+    (the tailrace); the end of a hold that the passage follows is the release time
+    (``sensorfish reconstruct --release-time``). Relative to the span's own start, not to zero,
+    so that a gyro bias of a few deg/s and gravity in any axis read as steady. 8 ms means: single
+    samples' noise would break a hold, a turn of a few milliseconds still shows. The defaults are
+    about 6 sigma of such a mean for the Sensor Fish (0.8 m/s^2 and 0.008 rad/s a sample, 16
+    samples) and well below what a release does within 8 ms (several m/s^2, tenths of a rad/s).
+    """
+    n = max(1, int(round(block_s * rec.sample_rate_hz)))
+    blocks = rec.n_samples // n
+    if blocks == 0:
+        return ()
+    usable = blocks * n
+    gyro = rec.gyro[:usable].reshape(blocks, n, 3).mean(axis=1)
+    accel = rec.accel[:usable].reshape(blocks, n, 3).mean(axis=1)
+    clean = ~np.any(rec.flags[:usable].reshape(blocks, n) != 0, axis=1)
+    clean &= np.all(np.isfinite(gyro), axis=1) & np.all(np.isfinite(accel), axis=1)
+    spans, start = [], None
+
+    def close(last):
+        if start is not None and rec.time_s[last * n + n - 1] - rec.time_s[start * n] >= min_duration_s:
+            spans.append(SteadySpan(float(rec.time_s[start * n]), float(rec.time_s[last * n + n - 1])))
+
+    for b in range(blocks):
+        if start is not None and clean[b] and np.all(np.abs(gyro[b] - gyro[start]) <= max_rate_change) and np.all(
+                np.abs(accel[b] - accel[start]) <= max_force_change):
+            continue
+        close(b - 1)
+        start = b if clean[b] and np.all(np.abs(gyro[b]) <= max_gyro_bias) else None
+    close(blocks - 1)
+    return tuple(spans)
 
 
 def summarise_recording(rec: Recording, max_gaps_listed: int = 20) -> RecordingSummary:
@@ -99,4 +150,5 @@ def summarise_recording(rec: Recording, max_gaps_listed: int = 20) -> RecordingS
         non_monotonic_samples=rec.count(FLAG_NON_MONOTONIC),
         nan_samples=rec.count(FLAG_NAN),
         metadata=dict(rec.metadata),
+        steady_spans=steady_spans(rec),
     )
