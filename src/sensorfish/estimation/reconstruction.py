@@ -503,7 +503,8 @@ def reconstruct(recording, field, release, *, body=None, fluid=None, settings: F
 
     ``release`` (m, inertial) is where the probe enters the field at ``release_time``
     (recording clock; default its first sample); ``recovery`` and ``waypoints`` are further
-    :class:`PositionFix` es. ``impacts`` are (t_start, t_end) intervals, e.g. from
+    :class:`PositionFix` es, each compared with the track at its own time (an InputError names one
+    timed before the release or after the recording). ``impacts`` are (t_start, t_end) intervals, e.g. from
     :func:`sensorfish.events.detect.detect_events`, where the process noise is inflated.
     ``field_time_offset`` is the field's clock at recording time 0 (the runner phase of a
     rotating field). ``initial_quaternion`` replaces the attitude the filter would derive
