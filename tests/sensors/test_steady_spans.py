@@ -96,3 +96,22 @@ def test_recording_info_reports_the_hold_and_its_end(capsys):
     assert main(["recording", "info", path, "--json"]) == 0
     spans = json.loads(capsys.readouterr().out)["steady_spans"]
     assert len(spans) == 2 and spans[0]["t_start_s"] == 0.0
+
+
+def test_reconstruct_is_released_at_the_end_of_the_hold_by_default(tmp_path, capsys):
+    """`kaplan_clean` is held in its pipe for the first second: without --release-time the
+    reconstruction starts at the hold's end, as the bench's explicit 1.0 s does, and is as accurate."""
+    from sensorfish.estimation import read_truth_csv
+
+    name = REPO / "field_data" / "kaplan_clean"
+    truth = read_truth_csv(name / "truth.csv")
+    release = truth.position[np.searchsorted(truth.time_s, 1.0)]
+    out = tmp_path / "o"
+    assert main(["reconstruct", str(name / "recording.h5"), "--field", str(REPO / "cfd_fields" / "kaplan.h5"),
+                 "--release", *map(str, release), "--field-time-offset", "-1.0", "--model-error-scales", "0.0625",
+                 "--truth", str(name / "truth.csv"), "--out", str(out)]) == 0
+    assert "released at 0.9995 s, the end of the hold 0.000-1.000 s" in capsys.readouterr().out
+    metrics = json.loads((out / "metrics.json").read_text())["smoothed"]
+    assert metrics["position_rmse_m"] < 0.03 and metrics["attitude_rmse_deg"] < 1.5
+    trajectory = pd.read_csv(out / "trajectory.csv")
+    assert abs(trajectory["time_s"].iloc[0] - 0.9995) < 1e-3

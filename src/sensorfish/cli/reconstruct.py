@@ -27,7 +27,8 @@ def register(subparsers) -> None:
     p.add_argument("--release", required=True, nargs=3, type=float, metavar=("X", "Y", "Z"),
                    help="release point, m (inertial, z down)")
     p.add_argument("--release-time", type=float, default=None, help="release time on the recording clock, s "
-                   "(default: the first sample)")
+                   "(default: the end of the first hold, a steady span the recording goes on after, as "
+                   "'sensorfish recording info' lists them; without one the first sample)")
     p.add_argument("--release-sigma", type=float, default=0.05, help="1-sigma of the release point, m")
     p.add_argument("--release-velocity", nargs=3, type=float, metavar=("VX", "VY", "VZ"), default=None,
                    help="the probe's velocity at release where it is known (an injection pipe's exit), m/s, "
@@ -89,6 +90,7 @@ def run_reconstruct(args) -> int:
     from ..estimation.metrics import to_json
     from ..fields.native import field_from_file
     from ..sensors.recording import read_recording
+    from ..sensors.summary import hold_before_release
 
     if args.sensitivity < 0:
         raise InputError(f"--sensitivity must be >= 0, got {args.sensitivity}")
@@ -99,6 +101,13 @@ def run_reconstruct(args) -> int:
     if not (math.isfinite(args.release_velocity_sigma) and args.release_velocity_sigma > 0):
         raise InputError(f"--release-velocity-sigma must be > 0 (m/s), got {args.release_velocity_sigma}")
     recording = read_recording(args.recording)
+    release_time = args.release_time
+    if release_time is None:
+        hold = hold_before_release(recording)
+        if hold is not None:
+            release_time = hold.t_end
+            print(f"released at {release_time:.4f} s, the end of the hold {hold.t_start:.3f}-{hold.t_end:.3f} s "
+                  "(--release-time to give another)")
     field = field_from_file(args.field)
     options = {}
     if args.no_strike_impulses:
@@ -134,7 +143,7 @@ def run_reconstruct(args) -> int:
     impacts = [] if args.no_impacts else _impacts(recording)
 
     def run(settings, baselines=True):
-        return reconstruct(recording, field, tuple(args.release), settings=settings, release_time=args.release_time,
+        return reconstruct(recording, field, tuple(args.release), settings=settings, release_time=release_time,
                            recovery=recovery, waypoints=waypoints, release_sigma_m=args.release_sigma,
                            release_velocity=args.release_velocity,
                            release_velocity_sigma_m_s=args.release_velocity_sigma, impacts=impacts,

@@ -5,11 +5,9 @@ from __future__ import annotations
 import json
 import math
 
-import numpy as np
-
 from ..sensors import units as u
 from ..sensors.recording import read_recording
-from ..sensors.summary import RecordingSummary, summarise_recording
+from ..sensors.summary import RecordingSummary, hold_before_release, summarise_recording
 
 # Display units of the summary (the CSV layout's units), by channel prefix.
 _DISPLAY = {
@@ -80,7 +78,8 @@ def summary_document(summary: RecordingSummary, path: str) -> dict:
 
 def run_info(args) -> int:
     rec = read_recording(args.file, calibration=args.calibration)
-    document = summary_document(summarise_recording(rec), str(args.file))
+    summary = summarise_recording(rec)
+    document = summary_document(summary, str(args.file))
     if args.json:
         print(json.dumps(document, indent=2))
         return 0
@@ -105,11 +104,10 @@ def run_info(args) -> int:
     spans = document["steady_spans"]
     lines.append("steady (no turning, no change of specific force; at rest or drifting uniformly): "
                  + (", ".join(f"{span['t_start_s']:.3f}-{span['t_end_s']:.3f} s" for span in spans) or "none"))
-    last = float(np.nanmax(rec.time_s))
-    held = [span for span in spans if span["t_end_s"] < last - 0.1]
-    if held:
-        lines.append(f"  a hold before release ends at {held[0]['t_end_s']:.3f} s "
-                     "(sensorfish reconstruct --release-time, if the probe was released then)")
+    hold = hold_before_release(rec, summary.steady_spans)
+    if hold is not None:
+        lines.append(f"  a hold before release ends at {hold.t_end:.3f} s "
+                     "(sensorfish reconstruct's default --release-time)")
     print("\n".join(lines))
     return 0
 

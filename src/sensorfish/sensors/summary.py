@@ -108,6 +108,14 @@ def steady_spans(rec: Recording, min_duration_s: float = 0.25, block_s: float = 
     return tuple(spans)
 
 
+def hold_before_release(rec: Recording, spans: tuple[SteadySpan, ...] | None = None) -> SteadySpan | None:
+    """The first steady span (:func:`steady_spans`) that the recording goes on after by more than
+    0.1 s: the probe held (in its release pipe) until it was released at ``t_end``; None if none."""
+    spans = steady_spans(rec) if spans is None else spans
+    end = float(np.nanmax(rec.time_s)) if rec.n_samples else 0.0
+    return next((span for span in spans if span.t_end < end - 0.1), None)
+
+
 def summarise_recording(rec: Recording, max_gaps_listed: int = 20) -> RecordingSummary:
     """Summarise ``rec``; gaps are the samples carrying FLAG_GAP_BEFORE."""
     time_s = rec.time_s
