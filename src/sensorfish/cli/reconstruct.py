@@ -18,7 +18,6 @@ from ..estimation.output import evaluate, write_sensitivity_csv, write_trajector
 from ..estimation.reconstruction import FilterSettings
 
 
-
 def register(subparsers) -> None:
     p = subparsers.add_parser("reconstruct", help="reconstruct a deployment (EKF + RTS smoother)",
                               description=__doc__.splitlines()[0])
