@@ -203,7 +203,7 @@ def test_cli_reports_bad_release_as_input_error(tmp_path, exact_deployment, caps
     code = main(["reconstruct", str(recording), "--field", str(KAPLAN), "--release", "100", "0", "0",
                  "--out", str(tmp_path / "o")])
     assert code == 2
-    assert "release point" in capsys.readouterr().err
+    assert "release point (100, 0, 0) m is outside the field's grid" in capsys.readouterr().err
 
 
 @pytest.mark.parametrize("flag,value,message", (("--restitution", "1.5", "contact_restitution"),

@@ -20,7 +20,7 @@ from scipy import stats
 from scipy.spatial.transform import Rotation
 
 from ..errors import InputError
-from ..fields.base import FLOW_DVDT, FLOW_GRADIENT, FLOW_SIZE, KIND_GRID, STATUS_OK
+from ..fields.base import FLOW_DVDT, FLOW_GRADIENT, FLOW_SIZE, KIND_GRID, STATUS_IN_SOLID, STATUS_OK
 from ..fields.sampling import sample_flow
 from ..physics.body import Fluid, body_model, sensor_fish
 from ..physics.kinematics import specific_force_into
@@ -451,8 +451,9 @@ def _initial_attitude(recording, field, release, t_field, valid_acc, s0, n, eart
     flow = np.empty(FLOW_SIZE)
     status = sample_flow(field, np.asarray(release, float), float(t_field), flow)
     if status != STATUS_OK:
-        raise InputError(f"release point {tuple(release)} is not inside the field's fluid domain "
-                         f"(status {status})")
+        where = "inside a solid" if status == STATUS_IN_SOLID else "outside the field's grid"
+        raise InputError(f"release point ({', '.join(f'{v:g}' for v in np.asarray(release, float))}) m is {where}; "
+                         "give a point in the field's water (inertial, z down)")
     velocity = flow[0:3].copy()
     G = flow[FLOW_GRADIENT:FLOW_GRADIENT + 9].reshape(3, 3)
     f_inertial = flow[FLOW_DVDT:FLOW_DVDT + 3] + G @ velocity - gravity
