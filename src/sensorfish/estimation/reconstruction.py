@@ -487,11 +487,11 @@ def _check_fix(name, fix: PositionFix, release_time: float, end_time: float) -> 
     release and at most ``end_time``."""
     position = np.asarray(fix.position, dtype=float)
     if position.shape != (3,) or not np.all(np.isfinite(position)):
-        raise InputError(f"{name}: position must be 3 finite numbers (m), got {fix.position!r}")
+        raise InputError(f"{name}: position must be 3 finite numbers (m), got {np.ravel(position).tolist()}")
     if not (math.isfinite(fix.sigma_m) and fix.sigma_m > 0):
-        raise InputError(f"{name}: sigma must be a positive number (m), got {fix.sigma_m!r}")
+        raise InputError(f"{name}: sigma must be a positive number (m), got {float(fix.sigma_m):g}")
     if not (math.isfinite(fix.time_s) and release_time < fix.time_s <= end_time):
-        raise InputError(f"{name}: time {fix.time_s!r} s is outside the reconstructed span, after the release "
+        raise InputError(f"{name}: time {float(fix.time_s):g} s is outside the reconstructed span, after the release "
                          f"at {release_time:g} s up to one sample after the recording's last ({end_time:g} s)")
 
 
