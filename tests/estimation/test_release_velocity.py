@@ -86,3 +86,27 @@ def test_the_cli_names_a_bad_release_velocity(shear, tmp_path, capsys, argv, nam
     assert code == 2
     assert named in capsys.readouterr().err
     assert not out.exists()
+
+
+def test_released_at_the_throw_the_attitude_comes_from_the_hold(shear):
+    """Released at the end of its pipe hold (0.4995 s, the throw, the CLI's default) the probe
+    spins past the gyro's range within a few milliseconds, so the in-motion alignment, which
+    carries each sample back by the gyro, cannot work (measured 115 deg off); the hold before it
+    gives the attitude (4 deg). With the throw's velocity known the crossing of the layer is then
+    tracked: smoothed position 0.11 m and attitude 5 deg (0.73 m and 42 deg from the in-motion
+    alignment)."""
+    from sensorfish.estimation.attitude import attitude_errors
+    from sensorfish.sensors.recording import FLAG_GYRO_SATURATED
+
+    recording, truth, field, _, _ = shear
+    release_time = 0.4995
+    s0 = np.searchsorted(recording.time_s, release_time - 1e-9)
+    assert np.any(recording.flags[s0:s0 + 1024] & FLAG_GYRO_SATURATED)
+    thrown = np.searchsorted(truth.time_s, 0.5)
+    rec = reconstruct(recording, field, truth.position[thrown], release_time=release_time, field_time_offset=-1.0,
+                      release_velocity=tuple(truth.velocity_inertial()[thrown]), baselines=False)
+    start = np.searchsorted(truth.time_s, release_time)
+    initial_error = np.degrees(np.linalg.norm(attitude_errors(rec.filtered.quaternion[:1], truth.quaternion[start:start + 1])))
+    assert initial_error < 6.0
+    metrics = evaluate(rec, truth)["smoothed"]
+    assert metrics["position_rmse_m"] < 0.2 and metrics["attitude_rmse_deg"] < 8.0

@@ -783,6 +783,15 @@ def _reconstruct_at(recording, field, release, *, body=None, fluid=None, setting
     start_velocity = flow_velocity if release_velocity is None else release_velocity
     if initial_quaternion is not None:
         e0 = np.asarray(initial_quaternion, dtype=float) / np.linalg.norm(initial_quaternion)
+    elif still is not None and np.any(flags[s0:s0 + alignment] & FLAG_GYRO_SATURATED):
+        # the in-motion alignment carries each sample back by the gyro, which a clipped sample
+        # cannot do (a probe thrown or spun up past the gyro's range from the moment of release:
+        # 115 deg off on strong_shear released at its throw); held still until the release, the
+        # hold's means are the attitude at release, with the specific force -g and no turn to carry
+        lo, hi = _before_release(time_s, s0, settings.still_period_s)
+        e0, _ = _initial_attitude(recording, field, release, t_field[s0], valid_acc, lo, hi - lo, earth,
+                                  inst.gravity, use_mag, inst.lever_a, gyro_bias0, mag_bias0, mag_scale0,
+                                  np.zeros(3), mag_delay_s=mag_delay)
     else:
         # second pass: the flow accelerates the probe from the moment of release, so pair the
         # measured mean specific force with the model's mean over the same window
