@@ -105,8 +105,8 @@ def run_reconstruct(args) -> int:
         hold = hold_before_release(recording)
         if hold is not None:
             release_time = hold.t_end
-            print(f"released at {release_time:.4f} s, the end of the hold {hold.t_start:.3f}-{hold.t_end:.3f} s "
-                  "(--release-time to give another)")
+            print(f"released at {release_time:.4f} s, the end of the hold {hold.t_start:.3f}-{hold.t_end:.3f} s; "
+                  "if the probe was carried from there to --release (an injection pipe), give --release-time")
     field = field_from_file(args.field)
     options = {}
     if args.no_strike_impulses:
