@@ -848,6 +848,24 @@ def sensor_checks() -> list[Check]:
     force = specific_force_at(constant(2, omega=(0.0, 0.0, 2.0), velocity=(3.0, 0.0, 0.0)), (0, 0, 0), (0, 0, 0))[0]
     rows.append(difference("turning at 3 m/s, 2 rad/s: error vs centripetal v^2 / R", float(np.max(np.abs(force - [0, 6.0, 0]))),
                            1e-12, "rigid-body kinematics"))
+    rows.extend(_hold_checks())
+    return rows
+
+
+def _hold_checks() -> list[Check]:
+    """The end of the pipe hold read from the recording against the truth's first motion."""
+    from sensorfish.sensors.recording import read_recording
+    from sensorfish.sensors.summary import hold_before_release
+
+    rows = []
+    for name in ("kaplan_clean", "strong_shear"):
+        truth = pd.read_csv(REPO / "field_data" / name / "truth.csv", comment="#")
+        moving = (truth[["u", "v", "w", "p", "q", "r"]].abs().to_numpy() > 0).any(axis=1)
+        first_motion = float(truth["time_s"].to_numpy()[np.argmax(moving)])
+        hold = hold_before_release(read_recording(REPO / "field_data" / name / "recording.h5"))
+        rows.append(absolute(f"{name}: end of the hold before release from the IMU (recording info), s", first_motion,
+                             hold.t_end if hold is not None else float("nan"), 0.016,
+                             "the deployment's truth.csv: its first moving row"))
     return rows
 
 
