@@ -9,7 +9,7 @@ import pytest
 from sensorfish.cli.main import main
 from sensorfish.errors import InputError
 from sensorfish.estimation import FilterSettings, read_truth_csv
-from sensorfish.estimation.settings_file import read_filter_settings
+from sensorfish.estimation.settings_file import read_filter_settings, write_filter_settings
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -64,12 +64,12 @@ def test_the_cli_runs_with_the_file_records_what_it_ran_and_refuses_a_bad_one(tm
                  "--out", str(out)]
     assert main(arguments) == 0
     diagnostics = json.loads((out / "diagnostics.json").read_text())
-    ran = diagnostics["settings"]
+    ran = read_filter_settings(out / "settings.toml")
     # one scale: no choice, and the run's sigmas are the file's times that scale
     assert diagnostics["model_error_selection"] is None
-    assert ran["flow_error_sd"] == pytest.approx(0.05)
-    assert ran["model_error_accel_sd"] == pytest.approx(0.5 * FilterSettings.model_error_accel_sd)
-    assert ran["hard_iron_period_s"] == 0 and diagnostics["hard_iron"] is None
+    assert ran.flow_error_sd == pytest.approx(0.05)
+    assert ran.model_error_accel_sd == pytest.approx(0.5 * FilterSettings.model_error_accel_sd)
+    assert ran.hard_iron_period_s == 0 and diagnostics["hard_iron"] is None
     # an option given on the command line wins over the file
     assert main(arguments + ["--hard-iron-period", "30"]) == 0
     assert json.loads((out / "diagnostics.json").read_text())["hard_iron"] is not None
@@ -79,3 +79,29 @@ def test_the_cli_runs_with_the_file_records_what_it_ran_and_refuses_a_bad_one(tm
     assert main(arguments[:-1] + [str(bad_out)]) != 0
     assert "did you mean 'flow_error_sd'" in capsys.readouterr().err
     assert not bad_out.exists()
+
+
+def test_written_settings_read_back_equal(tmp_path):
+    settings = FilterSettings(flow_error_sd=0.1 / 3.0, model_error_scales=(1.0, 1.0 / 3.0), use_magnetometer=False,
+                              earth_field=(1.9e-5, -2e-6, 4.92e-5), strike_impulse_errors=("episode",))
+    write_filter_settings(settings, tmp_path / "s.toml")
+    assert read_filter_settings(tmp_path / "s.toml") == settings
+    write_filter_settings(FilterSettings(), tmp_path / "d.toml")
+    assert read_filter_settings(tmp_path / "d.toml") == FilterSettings()
+
+
+def test_a_run_is_repeated_to_the_bit_from_its_settings_file(tmp_path):
+    """``kaplan_clean`` (no strike, so no branch re-runs): the model error the data chose is written
+    to settings.toml, and a run given that file alone repeats the reported track exactly."""
+    name = REPO / "field_data" / "kaplan_clean"
+    truth = read_truth_csv(name / "truth.csv")
+    release = truth.position[np.searchsorted(truth.time_s, 1.0)]
+    common = ["reconstruct", str(name / "recording.h5"), "--field", str(REPO / "cfd_fields" / "kaplan.h5"),
+              "--release", *map(str, release), "--release-time", "1.0", "--field-time-offset", "-1.0"]
+    assert main(common + ["--out", str(tmp_path / "a")]) == 0
+    chosen = json.loads((tmp_path / "a" / "diagnostics.json").read_text())["model_error_selection"]["chosen_scale"]
+    written = read_filter_settings(tmp_path / "a" / "settings.toml")
+    assert written.model_error_scales == (1.0,)
+    assert written.flow_error_sd == pytest.approx(chosen * FilterSettings.flow_error_sd)
+    assert main(common + ["--settings", str(tmp_path / "a" / "settings.toml"), "--out", str(tmp_path / "b")]) == 0
+    assert (tmp_path / "a" / "trajectory.csv").read_bytes() == (tmp_path / "b" / "trajectory.csv").read_bytes()

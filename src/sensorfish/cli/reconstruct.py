@@ -1,7 +1,8 @@
 """``sensorfish reconstruct``: model-aided EKF + RTS smoother over one recording.
 
 Writes ``OUT/trajectory.csv`` (smoothed, with 1-sigma columns and the off-diagonal
-position covariances, so the full 3x3 position covariance can be rebuilt), ``OUT/diagnostics.json``
+position covariances, so the full 3x3 position covariance can be rebuilt), ``OUT/settings.toml``
+(the filter settings of the reported run, which ``--settings`` reads), ``OUT/diagnostics.json``
 and, with ``--truth``, ``OUT/metrics.json`` (smoother, filter and both baselines); with
 ``--sensitivity N``, ``OUT/sensitivity.json`` and ``OUT/sensitivity.csv``: how far the smoothed
 track moves over N re-runs with the tuning perturbed (:mod:`sensorfish.estimation.sensitivity`).
@@ -10,12 +11,12 @@ Layouts: ``docs/reconstruction.md``.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from pathlib import Path
 
 from ..estimation.output import evaluate, write_sensitivity_csv, write_trajectory_csv
 from ..estimation.reconstruction import FilterSettings
+from ..estimation.settings_file import read_filter_settings, write_filter_settings
 
 
 def register(subparsers) -> None:
@@ -125,8 +126,6 @@ def run_reconstruct(args) -> int:
     if args.model_error_scales is not None:
         options["model_error_scales"] = tuple(args.model_error_scales)
     if args.settings:
-        from ..estimation.settings_file import read_filter_settings
-
         settings = read_filter_settings(args.settings, **options)
     else:
         settings = FilterSettings(**options)
@@ -158,9 +157,10 @@ def run_reconstruct(args) -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     write_trajectory_csv(result.smoothed, out / "trajectory.csv")
-    # the settings of the reported run: the chosen model error's, or a branch re-run's perturbed ones
-    to_json({**result.diagnostics.as_dict(), "settings": dataclasses.asdict(result.settings)},
-            out / "diagnostics.json")
+    to_json(result.diagnostics.as_dict(), out / "diagnostics.json")
+    # the reported run's settings (the chosen model error's, or a branch re-run's perturbed ones),
+    # as a file --settings reads back
+    write_filter_settings(result.settings, out / "settings.toml")
     d = result.diagnostics
     print(f"{args.recording}: {d.epochs_completed}/{d.epochs} epochs, "
           f"rejected {sum(d.rejected.values())} measurement groups; wrote {out / 'trajectory.csv'}")

@@ -18,7 +18,10 @@ try:
 except ModuleNotFoundError:  # Python < 3.11
     import tomli as tomllib
 
+import tomli_w
+
 from ..errors import InputError
+from ..io_utils import atomic_path
 from .reconstruction import FilterSettings
 
 # annotation (as written in FilterSettings) -> the TOML values it takes
@@ -78,3 +81,14 @@ def read_filter_settings(path, **overrides) -> FilterSettings:
     if others:
         raise InputError(f"{path}: unexpected table or key {', '.join(others)} (only [filter] is read)")
     return filter_settings_from_mapping(table, str(path), **overrides)
+
+
+def write_filter_settings(settings: FilterSettings, path) -> None:
+    """``settings`` as the ``[filter]`` table :func:`read_filter_settings` reads back equal (floats
+    exactly; ``None`` fields left out, i.e. from the recording or the device profile again)."""
+    table = {name: list(value) if isinstance(value, tuple) else value
+             for name, value in dataclasses.asdict(settings).items() if value is not None}
+    text = ("# sensorfish filter settings (FilterSettings fields, SI; docs/reconstruction.md, Settings)\n"
+            + tomli_w.dumps({"filter": table}))
+    with atomic_path(path) as partial:
+        Path(partial).write_text(text)
