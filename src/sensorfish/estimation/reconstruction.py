@@ -435,7 +435,8 @@ def _hard_iron(time_s, mag, valid_m, s0, settings: FilterSettings, par, sample_r
 
 def _initial_attitude(recording, field, release, t_field, valid_acc, s0, n, earth_field, gravity, use_mag, lever,
                       gyro_bias, mag_bias, mag_scale, mean_acceleration=None, mag_delay_s=0.0):
-    """In-motion alignment over the first ``n`` samples after release (TRIAD; Black 1964).
+    """In-motion alignment over the ``n`` samples from ``s0`` (TRIAD; Black 1964): the first after
+    release, or a still hold's before it with ``mean_acceleration`` zero.
 
     The gyro carries every sample's specific force and magnetic field back to the body axes
     of the release instant, so that their means over the window are taken in one frame;
@@ -540,6 +541,13 @@ def reconstruct(recording, field, release, *, body=None, fluid=None, settings: F
     same criterion (``diagnostics.strike_impulse_error``; the first entry wins a tie).
     """
     settings = settings or FilterSettings()
+    time_s = np.asarray(recording.time_s, dtype=float)
+    if time_s.shape[0] >= 2:
+        named = ([("the recovery fix", recovery)] if recovery is not None else []) + [
+            (f"waypoint {j + 1}", fix) for j, fix in enumerate(waypoints)]
+        for name, fix in named:
+            _check_fix(name, fix, float(time_s[0] if release_time is None else release_time),
+                       float(2.0 * time_s[-1] - time_s[-2]))
     options = dict(body=body, fluid=fluid, release_time=release_time, recovery=recovery,
                    release_sigma_m=release_sigma_m, release_velocity=release_velocity,
                    release_velocity_sigma_m_s=release_velocity_sigma_m_s, waypoints=waypoints, impacts=impacts,
@@ -777,22 +785,19 @@ def _reconstruct_at(recording, field, release, *, body=None, fluid=None, setting
     mag_bias0 = np.zeros(3) if hard_iron is None else np.array(hard_iron.bias_t)
     mag_scale0 = np.zeros(3) if hard_iron is None else np.array(hard_iron.scale_error)
     alignment = max(1, int(round(settings.alignment_s * recording.sample_rate_hz)))
-    e0, flow_velocity = _initial_attitude(recording, field, release, t_field[s0], valid_acc, s0, alignment, earth,
+    # the in-motion alignment carries each sample back by the gyro, which a clipped sample cannot
+    # do (a probe thrown or spun up past the gyro's range from the moment of release: 115 deg off
+    # on strong_shear released at its throw); held still until the release, the hold's means are
+    # the attitude at release, with the specific force -g and no turn to carry
+    from_hold = still is not None and np.any(flags[s0:s0 + alignment] & FLAG_GYRO_SATURATED)
+    start, stop = _before_release(time_s, s0, settings.still_period_s) if from_hold else (s0, s0 + alignment)
+    e0, flow_velocity = _initial_attitude(recording, field, release, t_field[s0], valid_acc, start, stop - start, earth,
                                           inst.gravity, use_mag, inst.lever_a, gyro_bias0, mag_bias0, mag_scale0,
-                                          mag_delay_s=mag_delay)
+                                          np.zeros(3) if from_hold else None, mag_delay_s=mag_delay)
     start_velocity = flow_velocity if release_velocity is None else release_velocity
     if initial_quaternion is not None:
         e0 = np.asarray(initial_quaternion, dtype=float) / np.linalg.norm(initial_quaternion)
-    elif still is not None and np.any(flags[s0:s0 + alignment] & FLAG_GYRO_SATURATED):
-        # the in-motion alignment carries each sample back by the gyro, which a clipped sample
-        # cannot do (a probe thrown or spun up past the gyro's range from the moment of release:
-        # 115 deg off on strong_shear released at its throw); held still until the release, the
-        # hold's means are the attitude at release, with the specific force -g and no turn to carry
-        lo, hi = _before_release(time_s, s0, settings.still_period_s)
-        e0, _ = _initial_attitude(recording, field, release, t_field[s0], valid_acc, lo, hi - lo, earth,
-                                  inst.gravity, use_mag, inst.lever_a, gyro_bias0, mag_bias0, mag_scale0,
-                                  np.zeros(3), mag_delay_s=mag_delay)
-    else:
+    elif not from_hold:
         # second pass: the flow accelerates the probe from the moment of release, so pair the
         # measured mean specific force with the model's mean over the same window
         window = t_field[s0] + np.array([0.0, alignment / recording.sample_rate_hz])
@@ -842,11 +847,7 @@ def _reconstruct_at(recording, field, release, *, body=None, fluid=None, setting
         P0[nav.X_V:nav.X_V + 3, nav.X_DV:nav.X_DV + 3] = Q0 @ flow_cov
         P0[nav.X_DV:nav.X_DV + 3, nav.X_V:nav.X_V + 3] = (Q0 @ flow_cov).T
 
-    named = ([("the recovery fix", recovery)] if recovery is not None else []) + [
-        (f"waypoint {j + 1}", fix) for j, fix in enumerate(waypoints)]
-    for name, fix in named:
-        _check_fix(name, fix, release_time, float(2.0 * time_s[-1] - time_s[-2]))
-    fixes = sorted((fix for _, fix in named), key=lambda f: f.time_s)
+    fixes = sorted(([recovery] if recovery is not None else []) + list(waypoints), key=lambda f: f.time_s)
     epoch_time = time_s[s0 + M * np.arange(n_epochs + 1)]
     if not whole:
         fixes = [f for f in fixes if f.time_s <= epoch_time[-1]]

@@ -47,6 +47,7 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 from ..errors import InputError
+from ..io_utils import atomic_path, read_csv_rows
 from .records import EVENT_KINDS, Event, event_from_json_dict
 from .synthetic import TruthEvent
 
@@ -240,22 +241,12 @@ def _class_score(kind, detected, truth, pairs, config) -> ClassScore:
 
 def read_truth_csv(path) -> list[TruthEvent]:
     """Read a truth CSV (layout in the module docstring); errors name the line and column."""
-    path = Path(path)
-    with open(path, newline="") as handle:
-        lines = [(number, line) for number, line in enumerate(handle, start=1)
-                 if line.strip() and not line.lstrip().startswith("#")]
-    if not lines:
-        raise InputError(f"{path}: empty truth file (expected a header kind,t_start,t_end,...)")
-    reader = csv.reader([line for _, line in lines])
-    header = [name.strip() for name in next(reader)]
-    for required in ("kind", "t_start", "t_end"):
-        if required not in header:
-            raise InputError(f"{path}: line {lines[0][0]}: header lacks required column {required!r}")
+    header, rows = read_csv_rows(path, ("kind", "t_start", "t_end"), "truth event file")
     events = []
-    for (number, _), row in zip(lines[1:], reader):
+    for number, row in rows:
         if len(row) != len(header):
             raise InputError(f"{path}: line {number}: {len(row)} fields, header has {len(header)}")
-        record = dict(zip(header, (cell.strip() for cell in row)))
+        record = dict(zip(header, row))
         kind = record["kind"]
         if kind not in EVENT_KINDS:
             raise InputError(f"{path}: line {number}, column 'kind': unknown kind {kind!r} "
@@ -283,8 +274,6 @@ def read_truth_csv(path) -> list[TruthEvent]:
 
 
 def write_truth_csv(path, truth) -> None:
-    from ..io_utils import atomic_path
-
     with atomic_path(path) as tmp, open(tmp, "w", newline="") as handle:
         writer = csv.writer(handle)
         writer.writerow(["kind", "t_start", "t_end", "t_peak", "peak_accel_g"])
