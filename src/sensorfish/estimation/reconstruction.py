@@ -106,6 +106,11 @@ class FilterSettings:
     initial_attitude_sd: float = 0.15  # rad, per axis (yaw 1 rad without a magnetometer)
     alignment_s: float = 0.5  # s after release averaged (gyro-compensated) for the initial attitude
     accel_bias_sd: float = 1.0  # m/s^2
+    # the accelerometer bias's prior mean (body axes), where the device's calibration gives its
+    # offset (then accel_bias_sd is its turn-on repeatability); None: zero (benchmarks/RESULTS.md,
+    # round 28: the profile's offset +- its turn-on spread, 35 strike passages paired 0.84 in
+    # position and 0.89 in attitude, the field_data files both ways)
+    accel_bias_prior: tuple | None = None  # m/s^2
     accel_bias_walk: float = 0.3  # m/s^2/sqrt(s); also takes the slowly varying gain error x |f|
     gyro_bias_sd: float = 0.025  # rad/s
     # a still period before release (the probe held in the injection pipe) gives the gyro bias:
@@ -203,11 +208,13 @@ class FilterSettings:
                              f"from {STRIKE_IMPULSE_ERRORS}, got {errors!r}")
         if not (isinstance(self.contact_restitution, (int, float)) and 0.0 <= self.contact_restitution <= 1.0):
             raise InputError(f"filter setting contact_restitution must be in [0, 1], got {self.contact_restitution!r}")
-        if self.earth_field is not None and not (
-                isinstance(self.earth_field, tuple) and len(self.earth_field) == 3
-                and all(isinstance(v, (int, float)) and math.isfinite(v) for v in self.earth_field)):
-            raise InputError(f"filter setting earth_field must be None or 3 finite numbers (T, inertial), "
-                             f"got {self.earth_field!r}")
+        for name, unit in (("earth_field", "T, inertial"), ("accel_bias_prior", "m/s^2, body axes")):
+            value = getattr(self, name)
+            if value is not None and not (
+                    isinstance(value, tuple) and len(value) == 3
+                    and all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+                            for v in value)):
+                raise InputError(f"filter setting {name} must be None or 3 finite numbers ({unit}), got {value!r}")
         if not 0.0 < self.gate_probability <= 1.0:
             raise InputError(f"filter setting gate_probability must be in (0, 1], got {self.gate_probability}")
 
@@ -814,6 +821,8 @@ def _reconstruct_at(recording, field, release, *, body=None, fluid=None, setting
     nom0[nav.N_E:nav.N_E + 4] = e0
     nom0[nav.N_V:nav.N_V + 3] = rotation_matrix(e0) @ start_velocity
     nom0[nav.N_BG:nav.N_BG + 3] = gyro_bias0
+    if settings.accel_bias_prior is not None:
+        nom0[nav.N_BA:nav.N_BA + 3] = settings.accel_bias_prior
     nom0[nav.N_BM:nav.N_BM + 3] = mag_bias0
     nom0[nav.N_SM:nav.N_SM + 3] = mag_scale0
     sd = np.zeros(nav.NX)
