@@ -49,9 +49,10 @@ def test_the_calibrated_offset_is_where_the_bias_estimate_starts_and_stays(field
                                     accel_bias_sd=accelerometer.bias_turn_on_sd))
     estimate_zero, sigma_zero = _bias_estimate(zero_prior)
     estimate, sigma = _bias_estimate(calibrated)
-    # measured: 0.648 -> 0.382 m/s^2 from the bias the recording holds, sigma 0.64-0.72 -> 0.41-0.43;
-    # the calibrated start is nearer it, and its sigma is honest there
-    assert np.linalg.norm(estimate - realised) < 0.7 * np.linalg.norm(estimate_zero - realised)
+    # measured: 0.648 -> 0.151 m/s^2 from the bias the recording holds, sigma 0.64-0.72 -> 0.27-0.31
+    # (0.382 when the initial alignment did not take the prior off the specific force); the
+    # calibrated start is nearer it, and its sigma is honest there
+    assert np.linalg.norm(estimate - realised) < 0.5 * np.linalg.norm(estimate_zero - realised)
     assert np.all(np.abs(estimate - realised) < 3.0 * sigma)
     assert np.all(sigma < sigma_zero)
 

@@ -107,9 +107,9 @@ class FilterSettings:
     alignment_s: float = 0.5  # s after release averaged (gyro-compensated) for the initial attitude
     accel_bias_sd: float = 1.0  # m/s^2
     # the accelerometer bias's prior mean (body axes), where the device's calibration gives its
-    # offset (then accel_bias_sd is its turn-on repeatability); None: zero (benchmarks/RESULTS.md,
-    # round 28: the profile's offset +- its turn-on spread, 35 strike passages paired 0.84 in
-    # position and 0.89 in attitude, the field_data files both ways)
+    # offset (then accel_bias_sd is its turn-on repeatability); None: zero. The initial alignment
+    # takes it off the specific force too (benchmarks/RESULTS.md, round 28: the profile's offset
+    # +- its turn-on spread, 35 strike passages paired 0.89 in position and 0.90 in attitude)
     accel_bias_prior: tuple | None = None  # m/s^2
     accel_bias_walk: float = 0.3  # m/s^2/sqrt(s); also takes the slowly varying gain error x |f|
     gyro_bias_sd: float = 0.025  # rad/s
@@ -441,7 +441,7 @@ def _hard_iron(time_s, mag, valid_m, s0, settings: FilterSettings, par, sample_r
 
 
 def _initial_attitude(recording, field, release, t_field, valid_acc, s0, n, earth_field, gravity, use_mag, lever,
-                      gyro_bias, mag_bias, mag_scale, mean_acceleration=None, mag_delay_s=0.0):
+                      gyro_bias, accel_bias, mag_bias, mag_scale, mean_acceleration=None, mag_delay_s=0.0):
     """In-motion alignment over the ``n`` samples from ``s0`` (TRIAD; Black 1964): the first after
     release, or a still hold's before it with ``mean_acceleration`` zero.
 
@@ -453,8 +453,9 @@ def _initial_attitude(recording, field, release, t_field, valid_acc, s0, n, eart
     ``DV/Dt - g`` at the release point, or with ``mean_acceleration - g`` when the model's
     mean inertial acceleration over the window is given (the second pass of :func:`reconstruct`).
     ``lever`` is the accelerometer's position in body axes (:func:`_carried_means`); the gyro's
-    samples are corrected by ``gyro_bias`` (rad/s), the magnetometer's by ``mag_bias`` (T) and
-    ``mag_scale`` (its gain errors), and it reads ``mag_delay_s`` late.
+    samples are corrected by ``gyro_bias`` (rad/s), the accelerometer's by ``accel_bias`` (m/s^2),
+    the magnetometer's by ``mag_bias`` (T) and ``mag_scale`` (its gain errors), and it reads
+    ``mag_delay_s`` late.
     """
     flow = np.empty(FLOW_SIZE)
     status = sample_flow(field, np.asarray(release, float), float(t_field), flow)
@@ -472,6 +473,7 @@ def _initial_attitude(recording, field, release, t_field, valid_acc, s0, n, eart
     at_release = np.zeros(nav.NOM)
     at_release[nav.N_E + 3] = 1.0
     at_release[nav.N_BG:nav.N_BG + 3] = gyro_bias
+    at_release[nav.N_BA:nav.N_BA + 3] = accel_bias
     at_release[nav.N_BM:nav.N_BM + 3] = mag_bias
     at_release[nav.N_SM:nav.N_SM + 3] = mag_scale
     mag_valid = (np.all(np.isfinite(recording.magnetometer), axis=1) if use_mag
@@ -789,6 +791,7 @@ def _reconstruct_at(recording, field, release, *, body=None, fluid=None, setting
     gyro_bias0 = np.zeros(3) if still is None else np.array(still["bias_rad_s"])
     hard_iron = (_hard_iron(time_s, mag, mag_readable, s0, settings, par, recording.sample_rate_hz, memo)
                  if use_mag else None)
+    accel_bias0 = np.zeros(3) if settings.accel_bias_prior is None else np.array(settings.accel_bias_prior, float)
     mag_bias0 = np.zeros(3) if hard_iron is None else np.array(hard_iron.bias_t)
     mag_scale0 = np.zeros(3) if hard_iron is None else np.array(hard_iron.scale_error)
     alignment = max(1, int(round(settings.alignment_s * recording.sample_rate_hz)))
@@ -799,8 +802,8 @@ def _reconstruct_at(recording, field, release, *, body=None, fluid=None, setting
     from_hold = still is not None and np.any(flags[s0:s0 + alignment] & FLAG_GYRO_SATURATED)
     start, stop = _before_release(time_s, s0, settings.still_period_s) if from_hold else (s0, s0 + alignment)
     e0, flow_velocity = _initial_attitude(recording, field, release, t_field[s0], valid_acc, start, stop - start, earth,
-                                          inst.gravity, use_mag, inst.lever_a, gyro_bias0, mag_bias0, mag_scale0,
-                                          np.zeros(3) if from_hold else None, mag_delay_s=mag_delay)
+                                          inst.gravity, use_mag, inst.lever_a, gyro_bias0, accel_bias0, mag_bias0,
+                                          mag_scale0, np.zeros(3) if from_hold else None, mag_delay_s=mag_delay)
     start_velocity = flow_velocity if release_velocity is None else release_velocity
     if initial_quaternion is not None:
         e0 = np.asarray(initial_quaternion, dtype=float) / np.linalg.norm(initial_quaternion)
@@ -814,15 +817,14 @@ def _reconstruct_at(recording, field, release, *, body=None, fluid=None, setting
             v_end = rotation_matrix(np.ascontiguousarray(states[-1, 3:7])).T @ states[-1, 7:10]
             mean_acceleration = (v_end - start_velocity) / (window[1] - window[0])
             e0, _ = _initial_attitude(recording, field, release, t_field[s0], valid_acc, s0, alignment, earth,
-                                      inst.gravity, use_mag, inst.lever_a, gyro_bias0, mag_bias0, mag_scale0,
-                                      mean_acceleration, mag_delay_s=mag_delay)
+                                      inst.gravity, use_mag, inst.lever_a, gyro_bias0, accel_bias0, mag_bias0,
+                                      mag_scale0, mean_acceleration, mag_delay_s=mag_delay)
     nom0 = np.zeros(nav.NOM)
     nom0[nav.N_P:nav.N_P + 3] = release
     nom0[nav.N_E:nav.N_E + 4] = e0
     nom0[nav.N_V:nav.N_V + 3] = rotation_matrix(e0) @ start_velocity
     nom0[nav.N_BG:nav.N_BG + 3] = gyro_bias0
-    if settings.accel_bias_prior is not None:
-        nom0[nav.N_BA:nav.N_BA + 3] = settings.accel_bias_prior
+    nom0[nav.N_BA:nav.N_BA + 3] = accel_bias0
     nom0[nav.N_BM:nav.N_BM + 3] = mag_bias0
     nom0[nav.N_SM:nav.N_SM + 3] = mag_scale0
     sd = np.zeros(nav.NX)
