@@ -9,6 +9,8 @@ import os
 import tempfile
 from pathlib import Path
 
+from .errors import InputError
+
 
 @contextlib.contextmanager
 def atomic_path(path, suffix: str | None = None):
@@ -41,8 +43,6 @@ def read_csv_rows(path, required, what: str):
     InputError (``what`` names the kind of file) if the file is missing or unreadable, has no
     header, or the header lacks one of ``required``.
     """
-    from .errors import InputError
-
     path = Path(path)
     try:
         with open(path, newline="") as handle:

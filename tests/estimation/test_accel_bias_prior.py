@@ -3,7 +3,6 @@ calibrated offset, given with its turn-on repeatability as ``accel_bias_sd``, st
 where the bias is; nothing else in the passage resolves it well (benchmarks/RESULTS.md, round 28:
 ``kaplan_strikes_saturated`` ends 0.55 m/s^2 off along body z at the zero prior)."""
 
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -12,6 +11,7 @@ import pytest
 from sensorfish.errors import InputError
 from sensorfish.estimation import FilterSettings
 from sensorfish.estimation.settings_file import filter_settings_from_mapping, read_filter_settings, write_filter_settings
+from sensorfish.physics.body import Fluid
 from sensorfish.physics.rotation import rotation_matrix
 from sensorfish.sensors.instrument import load_profile
 from sensorfish.sensors.recording import read_recording
@@ -29,9 +29,8 @@ def _realised_bias(name):
     truth = read_truth_csv(REPO / "field_data" / name / "truth.csv")
     hold = (recording.time_s > 0.1) & (recording.time_s < 0.95)
     attitude = truth.quaternion[np.searchsorted(truth.time_s, 0.5)]
-    gains = (np.eye(3) + np.diag(accelerometer.scale_factor_error)) @ (np.eye(3) + np.asarray(accelerometer.misalignment))
-    gravity = np.array([0.0, 0.0, 9.80665])
-    return recording.accel[hold].mean(axis=0) - gains @ rotation_matrix(attitude) @ -gravity
+    gravity = np.asarray(Fluid().gravity)
+    return recording.accel[hold].mean(axis=0) - accelerometer.gain_matrix() @ rotation_matrix(attitude) @ -gravity
 
 
 def _bias_estimate(rec):
@@ -62,7 +61,7 @@ def test_the_prior_is_validated_and_kept_by_the_settings_file(tmp_path):
         FilterSettings(accel_bias_prior=(0.1, 0.2))
     with pytest.raises(InputError, match="accel_bias_prior"):
         FilterSettings(accel_bias_prior=(0.1, float("nan"), 0.0))
-    settings = replace(FilterSettings(), accel_bias_prior=(0.5, -0.4, 0.9), accel_bias_sd=0.3)
+    settings = FilterSettings(accel_bias_prior=(0.5, -0.4, 0.9), accel_bias_sd=0.3)
     path = tmp_path / "filter.toml"
     write_filter_settings(settings, path)
     assert read_filter_settings(path) == settings

@@ -247,7 +247,7 @@ def test_turning_the_probe_by_hand_before_release_gives_the_spillway_its_heading
     # the device's gains and misalignment at the truth's attitude
     profile = load_profile()
     spec = profile.magnetometer
-    gains = (np.eye(3) + np.diag(spec.scale_factor_error)) @ (np.eye(3) + np.asarray(spec.misalignment))
+    gains = spec.gain_matrix()
     hold = (recording.time_s > release_time - 0.9) & (recording.time_s < release_time - 0.05)
     attitude = truth.quaternion[np.searchsorted(truth.time_s, release_time - 0.5)]
     realised = recording.magnetometer[hold].mean(axis=0) - gains @ rotation_matrix(attitude) @ np.array(profile.earth_field)
