@@ -108,6 +108,19 @@ def test_a_still_hold_or_a_slow_rock_is_not_used():
     assert _fit(t, _readings(rock, bias, scale, rng)) is None
 
 
+def test_as_many_directions_as_unknowns_is_no_fit():
+    """Seven directions for seven unknowns (hard iron, gains, radius) leave no residual to judge
+    the fit by: no fit (it divided by the zero degrees of freedom before)."""
+    rng = np.random.default_rng(2)
+    bias, scale = np.array([2.0, -1.5, 3.0]) * 1e-6, np.zeros(3)
+    held = Rotation.from_euler("xyz", rng.uniform(-np.pi, np.pi, (7, 3)))
+    attitudes = Rotation.from_quat(np.repeat(held.as_quat(), BLOCK, axis=0))
+    t = np.arange(7 * BLOCK) / RATE
+    m = _readings(attitudes, bias, scale, rng)
+    assert distinct_directions(m.reshape(7, BLOCK, 3).mean(axis=1), 2.0).shape[0] == 7
+    assert _fit(t, m) is None
+
+
 def test_revisited_directions_add_no_information():
     """The gain and misalignment residuals depend on the direction, not on time: once a turn's
     directions are all taken (2 deg apart), further turns add none and the sigmas stay."""
