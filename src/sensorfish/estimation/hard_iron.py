@@ -49,15 +49,12 @@ class HardIronFit:
     t_start: float
     t_end: float
 
-    def as_dict(self, unit: str = "ut", per_si: float = 1e6) -> dict:
-        """The fit with its vectors in ``unit`` (``per_si`` of them to the SI unit): uT for the
-        magnetometer, ``("m_s2", 1.0)`` for the accelerometer's fit under gravity."""
+    def as_dict(self) -> dict:
         sd = np.sqrt(np.diag(np.asarray(self.covariance)))
-        field = "field" if unit == "ut" else "gravity"
-        return {f"bias_{unit}": [per_si * v for v in self.bias_t], f"bias_sd_{unit}": [per_si * float(v) for v in sd[:3]],
+        return {"bias_ut": [1e6 * v for v in self.bias_t], "bias_sd_ut": [1e6 * float(v) for v in sd[:3]],
                 "scale_error": list(self.scale_error), "scale_error_sd": [float(v) for v in sd[3:]],
-                f"{field}_{unit}": per_si * self.field_t, "blocks": self.blocks,
-                f"residual_rms_{unit}": per_si * self.residual_rms_t, "t_start": self.t_start, "t_end": self.t_end}
+                "field_ut": 1e6 * self.field_t, "blocks": self.blocks, "residual_rms_ut": 1e6 * self.residual_rms_t,
+                "t_start": self.t_start, "t_end": self.t_end}
 
 
 def distinct_directions(vectors, min_separation_deg: float) -> np.ndarray:
@@ -74,17 +71,14 @@ def distinct_directions(vectors, min_separation_deg: float) -> np.ndarray:
 
 def fit_hard_iron(time_s, magnetometer, valid, block_samples: int, block_variance: float, bias_sd: float,
                   scale_sd: float, min_separation_deg: float = 2.0, useful_fraction: float = 0.7,
-                  max_residual_ratio: float = 2.0, iterations: int = 30, bias_prior=None,
-                  magnitude: float | None = None) -> HardIronFit | None:
+                  max_residual_ratio: float = 2.0, iterations: int = 30) -> HardIronFit | None:
     """The hard iron and gains from the samples of ``magnetometer`` (N, 3; T) flagged ``valid``,
     or None where the turning does not inform the hard iron (see the module docstring).
 
     ``block_variance`` (T^2) is the variance per axis of a mean over ``block_samples`` samples
     (noise, quantisation and the calibration floor: ``navigation._mag_mean_variance``); over the
     field's magnitude squared it is the variance of each block's residual ``r_j``. ``bias_sd``
-    (T) and ``scale_sd`` are the priors, of zero mean but for the bias's ``bias_prior`` (T). The
-    sphere's radius is free, or ``magnitude`` where it is known (gravity's, for an accelerometer:
-    the gains' common mode is then the data's too).
+    (T) and ``scale_sd`` are the priors (zero mean).
     """
     magnetometer = np.asarray(magnetometer, dtype=float)
     valid = np.asarray(valid, dtype=bool)
@@ -95,7 +89,7 @@ def fit_hard_iron(time_s, magnetometer, valid, block_samples: int, block_varianc
     starts = np.flatnonzero(whole) * block_samples
     taken = distinct_directions(means, min_separation_deg)
     m = means[taken]
-    if m.shape[0] <= 7:  # no more residuals than unknowns
+    if m.shape[0] <= 7:  # no more residuals than unknowns: nothing to judge the fit by
         return None
     # in units of the mean field, so that the hard iron, the gains and the magnitude are all of
     # order one: in tesla the normal equations span 14 decades and the solve loses the gains'
@@ -103,16 +97,12 @@ def fit_hard_iron(time_s, magnetometer, valid, block_samples: int, block_varianc
     unit = float(np.mean(np.linalg.norm(m, axis=1)))
     m = m / unit
     variance = block_variance / unit**2
-    # a known radius is held by a prior a million times tighter than the blocks' residuals
-    radius_info = 0.0 if magnitude is None else 1e6 / variance
-    prior_info = np.diag(np.r_[np.full(3, (unit / bias_sd)**2), np.full(3, scale_sd**-2.0), radius_info])
-    prior_mean = np.r_[np.zeros(3) if bias_prior is None else np.asarray(bias_prior, float) / unit, np.zeros(3),
-                       0.0 if magnitude is None else magnitude / unit]
-    theta = np.r_[prior_mean[:6], 1.0 if magnitude is None else magnitude / unit]
+    prior_info = np.diag(np.r_[np.full(3, (unit / bias_sd)**2), np.full(3, scale_sd**-2.0), 0.0])
+    theta = np.r_[np.zeros(6), 1.0]
     for _ in range(iterations):
         residual, J = _residuals(theta, m)
         information = J.T @ J / variance + prior_info
-        gradient = J.T @ residual / variance + prior_info @ (theta - prior_mean)
+        gradient = J.T @ residual / variance + prior_info @ np.r_[theta[:6], 0.0]
         step = np.linalg.solve(information, -gradient)
         theta = theta + step
         if np.max(np.abs(step)) < 1e-10:
