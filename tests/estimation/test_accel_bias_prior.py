@@ -10,6 +10,7 @@ import pytest
 
 from sensorfish.errors import InputError
 from sensorfish.estimation import FilterSettings
+from sensorfish.estimation import navigation as nav
 from sensorfish.estimation.settings_file import filter_settings_from_mapping, read_filter_settings, write_filter_settings
 from sensorfish.physics.body import Fluid
 from sensorfish.physics.rotation import rotation_matrix
@@ -36,7 +37,9 @@ def _realised_bias(name):
 def _bias_estimate(rec):
     """The smoothed bias over the passage: its mean and mean sigma per axis."""
     track = rec.smoothed
-    return track.biases[:, 3:6].mean(axis=0), np.sqrt(track.variance[:, 12:15]).mean(axis=0)
+    column = nav.N_BA - nav.N_D  # Track.biases are the nominal state from d on
+    return (track.biases[:, column:column + 3].mean(axis=0),
+            np.sqrt(track.variance[:, nav.X_BA:nav.X_BA + 3]).mean(axis=0))
 
 
 def test_the_calibrated_offset_is_where_the_bias_estimate_starts_and_stays(field_data_passage):
