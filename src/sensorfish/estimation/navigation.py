@@ -61,8 +61,8 @@ ERROR_STATE_NAMES = (
  PAR_ACC_N2, PAR_ACC_LSB_VAR, PAR_ACC_FLOOR_VAR, PAR_P_N2, PAR_P_LSB_VAR, PAR_P_MODEL_VAR,
  PAR_M_N2, PAR_M_LSB_VAR, PAR_M_FLOOR_VAR, PAR_GATE_3, PAR_GATE_1, PAR_RHO_G, PAR_SURFACE_Z, PAR_P_ATM,
  PAR_FIELD_PRESSURE, PAR_USE_MAG, PAR_MIN_VALID, PAR_IMPACT_GYRO, PAR_MAG_EVERY, PAR_Q_VEL, PAR_TAU_V,
- PAR_Q_V, PAR_ACC_GAIN_VAR, PAR_SOLID_VAR, PAR_GATE_2, PAR_MAG_DELAY, PAR_Q_SM) = range(37)
-PAR_SIZE = 37
+ PAR_Q_V, PAR_ACC_GAIN_VAR, PAR_SOLID_VAR, PAR_GATE_2, PAR_MAG_DELAY, PAR_Q_SM, PAR_Q_D_OUTSIDE) = range(38)
+PAR_SIZE = 38
 
 # measurement groups (columns of the per-epoch diagnostics); the spin-axis groups are the one
 # axis of the accelerometer / magnetometer compared while the gyro's spin is read from the field,
@@ -636,7 +636,10 @@ def transition(F, dt, omega, eye):
 
 
 @njit(cache=True)
-def _process_noise(par, impact, dt, nom, Qd):
+def _process_noise(par, impact, outside, dt, nom, Qd):
+    """Discrete process noise over ``dt``; ``d``'s intensity is the impact's in an ``impact``, the
+    open water's ``outside`` the field (where ``d`` is the probe's whole acceleration), else the
+    model error's."""
     for i in range(NX):
         for j in range(NX):
             Qd[i, j] = 0.0
@@ -648,7 +651,7 @@ def _process_noise(par, impact, dt, nom, Qd):
         for j in range(3):
             Qd[X_V + i, X_DV + j] = Q[i, j] * par[PAR_Q_V] * dt
             Qd[X_DV + j, X_V + i] = Q[i, j] * par[PAR_Q_V] * dt
-    q_d = par[PAR_Q_D_IMPACT] if impact else par[PAR_Q_D]
+    q_d = par[PAR_Q_D_IMPACT] if impact else (par[PAR_Q_D_OUTSIDE] if outside else par[PAR_Q_D])
     q_g = par[PAR_Q_GYRO] * (par[PAR_IMPACT_GYRO] if impact else 1.0)
     for i in range(3):
         Qd[X_P + i, X_P + i] = par[PAR_Q_POS] * dt
@@ -785,6 +788,8 @@ def run_filter(time, accel, gyro, gyro_measured, pressure, mag, valid_acc, valid
     model_ok[0] = 1.0
     linearise_model(time[s0], nom, omega_a, body, field, lever_a, Jp, Ju, Jh, state13, deriv, flow)
     outside_offset = np.nan
+    block_outside = False
+    block_ok = 0
     fix_next = 0
     while fix_next < fix_epoch.shape[0] and fix_epoch[fix_next] < 1:
         fix_next += 1
@@ -839,13 +844,15 @@ def run_filter(time, accel, gyro, gyro_measured, pressure, mag, valid_acc, valid
             # take it up (the same switch as system_matrix's contact)
             flow_share = 0.0 if hit else 1.0
             Phi_sub = transition(F, dt_block, omega_block, eye)
-            _process_noise(par, hit, dt_block, nom, Qd)
+            # outside: the previous block found no sample inside the field (a block's lag, 4 ms)
+            _process_noise(par, hit, block_outside, dt_block, nom, Qd)
             for c in range(3):
                 Qd[X_TH + c, X_TH + c] += extra
                 Qd[X_V + c, X_V + c] += extra_v
             P = Phi_sub @ P @ Phi_sub.T + Qd
             symmetrise(P)
             Phi_epoch = Phi_sub @ Phi_epoch
+            block_ok = 0
             for i in range(j0, j1):
                 dt = time[i + 1] - time[i]
                 # the sample's attitude, which nothing before its rotation step below changes
@@ -860,6 +867,7 @@ def run_filter(time, accel, gyro, gyro_measured, pressure, mag, valid_acc, valid
                 status = model_rates(time[i], nom, omega_a, body, field, state13, deriv, flow, pdot1, udot1)
                 if status == STATUS_OK:
                     n_ok += 1
+                    block_ok += 1
                 # predictions for the measurements of sample i (Heun's first stage state)
                 if valid_acc[i] or spin_axis_acc[i] >= 0:
                     specific_force(nom, omega_a, udot1, lever_a, gravity, f_pred)
@@ -931,6 +939,7 @@ def run_filter(time, accel, gyro, gyro_measured, pressure, mag, valid_acc, valid
                 omega_a[c] = block_rates[j1 - j0, c]
             linearise_model(time[j1], nom, omega_a, body, field, lever_a, Jp, Ju, Jh, state13, deriv,
                                          flow)
+            block_outside = block_ok == 0
         P_prior[k + 1] = P
         nom_prior[k + 1] = nom
         Phi[k] = Phi_epoch

@@ -80,6 +80,9 @@ class FilterSettings:
     model_error_scales: tuple = (1.0, 0.25, 0.0625)
     model_error_selection_s: float = 30.0
     impact_accel_sd: float = 60.0  # m/s^2, 1-sigma of d reached within ~tau during an impact
+    # outside the field (a tailrace, a plunge pool) d is the probe's whole acceleration, which water
+    # moving on without the machine gives it; not scaled with the model error (docs/reconstruction.md)
+    outside_accel_sd: float = 4.0  # m/s^2
     impact_gyro_inflation: float = 100.0  # multiplies the gyro angle-random-walk density in impacts
     impact_padding_s: float = 0.02
     # body rate where the gyro is clipped: reconstructed from the magnetometer's spin
@@ -188,7 +191,7 @@ class FilterSettings:
             raise InputError(f"filter setting model_error_scales must be a non-empty tuple of positive numbers, "
                              f"got {scales!r}")
         for name in ("model_error_selection_s", "model_error_accel_sd", "model_error_time_s", "flow_error_sd",
-                     "flow_error_time_s", "impact_accel_sd", "realignment_sd", "initial_velocity_sd",
+                     "flow_error_time_s", "impact_accel_sd", "outside_accel_sd", "realignment_sd", "initial_velocity_sd",
                      "initial_attitude_sd", "accel_bias_sd", "gyro_bias_sd", "pressure_bias_sd",
                      "magnetometer_bias_sd", "pressure_model_sd", "divergence_window_s", "divergence_speed_m_s",
                      "branch_sd"):
@@ -1185,6 +1188,7 @@ def _parameters(settings: FilterSettings, inst: _Instrument, field, use_mag: boo
     par[nav.PAR_TAU_D] = tau
     par[nav.PAR_Q_D] = 2.0 * settings.model_error_accel_sd**2 / tau
     par[nav.PAR_Q_D_IMPACT] = 2.0 * settings.impact_accel_sd**2 / tau
+    par[nav.PAR_Q_D_OUTSIDE] = 2.0 * settings.outside_accel_sd**2 / tau
     par[nav.PAR_Q_GYRO] = 0.5 * inst.gyro_n**2
     par[nav.PAR_IMPACT_GYRO] = settings.impact_gyro_inflation
     par[nav.PAR_Q_BA] = settings.accel_bias_walk**2

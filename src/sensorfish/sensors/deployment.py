@@ -45,9 +45,10 @@ and then as many about the body y axis at the release point before the pipe hold
 second with the rate rising and falling smoothly, as a field crew turns a probe by hand before
 it goes in: what lets a reconstruction fit the magnetometer's hard iron, which the heading of a
 short passage rests on; default 0), ``pipe_duration`` (s, device held at rest at the release
-point, e.g. in the release pipe), ``tailrace_duration`` (s, device drifting at its exit
-velocity and attitude after leaving the field through an outlet; a device that left the
-domain any other way is not extended), ``contact_duration`` (s, default 1e-3),
+point, e.g. in the release pipe), ``tailrace_duration`` (s, device carried on at its exit
+velocity after leaving the field through an outlet, its spin and attitude evolving under the
+same 6-DOF equations in still water moving with it; a device that left the domain any other
+way is not extended), ``contact_duration`` (s, default 1e-3),
 ``release`` (particle index of the scenario's ``[release]`` draw to use, default 0),
 ``flow_error_rms`` (m/s, default 0) and ``flow_error_wavelength`` (m, default 4) with
 ``flow_error_seed`` (default the deployment's seed): the device is tracked through the
@@ -208,10 +209,35 @@ def _handling(state0, turns, rate):
     return states, derivatives
 
 
+def _tailrace(exit_state, exit_time, duration, rate, body, fluid):
+    """``duration`` s of the body after its exit, carried by a uniform current at its exit
+    velocity: (times, states, derivatives) at ``rate`` after ``exit_time``.
+
+    The body keeps the rates it left with, and the water's damping and the hydrostatic moment
+    of its offset centre of mass act on them as in the passage (the same 6-DOF equations,
+    :func:`sensorfish.dynamics.simulate.simulate`): a probe spun up by a strike goes on spinning
+    down in the tailrace. (Stopping it at the exit, as an earlier drift did, put an
+    8 rev/s-to-rest step between two samples into the recording.) The current has no shear, so
+    the body's slip at the exit is dropped; it moves on at its exit velocity, less its sinking.
+    """
+    from ..dynamics.simulate import RunSettings, simulate
+    from ..fields.analytic import uniform
+    from ..physics.rotation import rotation_matrix
+
+    n = max(2, int(round(duration * rate)))
+    velocity_inertial = rotation_matrix(np.ascontiguousarray(exit_state[3:7])).T @ exit_state[7:10]
+    run = simulate(body, fluid, uniform(velocity_inertial), exit_state,
+                   RunSettings(duration=n / rate, method="dopri5", output_rate=rate))
+    if run.status != "ok" or run.states.shape[0] != n + 1:
+        raise InputError(f"the tailrace after the exit could not be integrated (status {run.status})")
+    return exit_time + run.time[1:], run.states[1:], run.derivatives[1:]
+
+
 def _extend(time, states, derivatives, pressure, pipe_duration, tailrace_duration, rate, gravity, density,
-            handling_turns=0):
-    """Turns by hand and a hold before the release (at the release pressure) and a drift after the
-    exit (constant velocity, pressure changing hydrostatically from the exit value)."""
+            handling_turns=0, body=None, fluid=None):
+    """Turns by hand and a hold before the release (at the release pressure) and the tailrace after
+    the exit (:func:`_tailrace`; ``body`` and ``fluid`` needed, pressure changing hydrostatically
+    from the exit value)."""
     parts_t, parts_s, parts_d, parts_p = [], [], [], []
     g = float(np.linalg.norm(gravity))
     if handling_turns > 0:
@@ -235,16 +261,7 @@ def _extend(time, states, derivatives, pressure, pipe_duration, tailrace_duratio
     parts_d.append(derivatives)
     parts_p.append(pressure)
     if tailrace_duration > 0:
-        n = max(2, int(round(tailrace_duration * rate)))
-        t = time[-1] + np.arange(1, n + 1) * (tailrace_duration / n)
-        drift = np.repeat(states[-1:], n, axis=0)
-        from ..physics.rotation import rotation_matrix
-
-        velocity_inertial = rotation_matrix(np.ascontiguousarray(states[-1, 3:7])).T @ states[-1, 7:10]
-        drift[:, 0:3] = states[-1, 0:3] + np.outer(t - time[-1], velocity_inertial)
-        drift[:, 10:13] = 0.0
-        derivatives_drift = np.zeros_like(drift)
-        derivatives_drift[:, 0:3] = velocity_inertial
+        t, drift, derivatives_drift = _tailrace(states[-1], time[-1], tailrace_duration, rate, body, fluid)
         parts_t.append(t)
         parts_s.append(drift)
         parts_d.append(derivatives_drift)
@@ -280,7 +297,7 @@ def synthesise_deployment(scenario, seed: int = 0, profile=None) -> Deployment:
     tailrace = spec.tailrace_duration if track.status == "exited" else 0.0
     time, states, derivatives, pressure = _extend(
         track.time, track.states, derivatives, track.pressure, spec.pipe_duration, tailrace, rate,
-        gravity, scenario.fluid.density, spec.handling_turns)
+        gravity, scenario.fluid.density, spec.handling_turns, scenario.body, scenario.fluid)
     kinematics = kinematics_from_states(time - time[0], states, derivatives,
                                         pressure=pressure - exposure.atmospheric_pressure)
     profile = load_profile() if profile is None else profile
