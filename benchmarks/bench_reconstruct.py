@@ -142,11 +142,13 @@ def ensemble(count, amplitude=0.2, wavelength=8.0, settings=None):
 CONSISTENCY_PARTS = ("within_2sigma_position", "within_2sigma_velocity", "within_2sigma_attitude", "nees_mean")
 
 
-def strike_ensemble(count, settings=None, profile=None, sensitivity_runs=0):
-    """The passages that strike or scrape among releases 0 .. count - 1 of the field_data
-    ``kaplan_strike`` scenario (annulus 2.2-3.4 m) and 0 .. count / 2 - 1 of ``kaplan_wall_scrape``
-    (3.45-3.7 m), recorded as field_data is (seed 3) and reconstructed as the CLI does: the
-    spread that the four field_data strike passages (releases 1, 55, 12 and wall 7) are draws of.
+def strike_ensemble(count, settings=None, profile=None, sensitivity_runs=0, first=0):
+    """The passages that strike or scrape among releases first .. first + count - 1 of the field_data
+    ``kaplan_strike`` scenario (annulus 2.2-3.4 m) and first / 2 .. (first + count) / 2 - 1 of
+    ``kaplan_wall_scrape`` (3.45-3.7 m), recorded as field_data is (seed 3) and reconstructed as
+    the CLI does: the spread that the four field_data strike passages (releases 1, 55, 12 and
+    wall 7) are draws of. The held-out sets of RESULTS.md are ``first`` 60 and 140 with
+    ``count`` 80 (set b, 54 passages before round 30; set c, 44).
     ``profile`` (a ``DeviceProfile``) records the same truths with another device.
     ``sensitivity_runs`` > 0 adds each passage's spread over that many re-runs with the tuning
     perturbed by 1 % (seed 0, :mod:`sensorfish.estimation.sensitivity`) and the summary of the
@@ -163,7 +165,8 @@ def strike_ensemble(count, settings=None, profile=None, sensitivity_runs=0):
 
     field = load_field(REPO / "cfd_fields" / "kaplan.h5").to_flow_field()
     rows = []
-    for name, releases in (("kaplan_strike", range(count)), ("kaplan_wall_scrape", range(count // 2))):
+    for name, releases in (("kaplan_strike", range(first, first + count)),
+                           ("kaplan_wall_scrape", range(first // 2, (first + count) // 2))):
         scenario = load_scenario(REPO / "field_data" / "scenarios" / f"{name}.toml")
         for index in releases:
             raw = copy.deepcopy(scenario.raw)
@@ -279,6 +282,8 @@ def main():
                         help="only N Kaplan passages with fresh CFD errors and releases (spread of the figures)")
     parser.add_argument("--strikes", type=int, default=0, metavar="N",
                         help="only the strike passages among N (+ N/2 wall) releases of the field_data scenarios")
+    parser.add_argument("--strikes-first", type=int, default=0, metavar="K",
+                        help="with --strikes: start at release K (K/2 for the wall); 60 and 140 give the held-out sets")
     parser.add_argument("--filter-off", action="append", default=[], metavar="SENSOR",
                         choices=("accelerometer", "gyroscope", "magnetometer", "pressure"),
                         help="with --strikes: record without this sensor's anti-alias filter (repeatable)")
@@ -296,7 +301,7 @@ def main():
     if args.strikes:
         profile = _changed_profile(args.filter_off, args.gyro_range_rad_s)
         print(json.dumps({"strikes": strike_ensemble(args.strikes, settings=settings, profile=profile,
-                                                     sensitivity_runs=args.sensitivity)}, indent=None if args.json else 2))
+                                                     sensitivity_runs=args.sensitivity, first=args.strikes_first)}, indent=None if args.json else 2))
         return
     if args.ensemble:
         print(json.dumps({"ensemble": ensemble(args.ensemble, settings=settings)}, indent=None if args.json else 2))

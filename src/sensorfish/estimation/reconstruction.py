@@ -82,7 +82,7 @@ class FilterSettings:
     impact_accel_sd: float = 60.0  # m/s^2, 1-sigma of d reached within ~tau during an impact
     # outside the field (a tailrace, a plunge pool) d is the probe's whole acceleration, which water
     # moving on without the machine gives it; not scaled with the model error (docs/reconstruction.md)
-    outside_accel_sd: float = 4.0  # m/s^2
+    outside_accel_sd: float = 0.25  # m/s^2
     impact_gyro_inflation: float = 100.0  # multiplies the gyro angle-random-walk density in impacts
     impact_padding_s: float = 0.02
     # body rate where the gyro is clipped: reconstructed from the magnetometer's spin
