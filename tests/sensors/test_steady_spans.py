@@ -95,7 +95,9 @@ def test_recording_info_reports_the_hold_and_its_end(capsys):
     assert "a hold before release ends at 1.000 s" in text
     assert main(["recording", "info", path, "--json"]) == 0
     spans = json.loads(capsys.readouterr().out)["steady_spans"]
-    assert len(spans) == 2 and spans[0]["t_start_s"] == 0.0
+    # the hold, and no tailrace span: the probe leaves the runner turning and spins down there
+    expected = _truth_steady_intervals(REPO / "field_data" / "kaplan_clean" / "truth.csv")
+    assert len(spans) == len(expected) == 1 and spans[0]["t_start_s"] == 0.0
 
 
 def test_reconstruct_is_released_at_the_end_of_the_hold_by_default(tmp_path, capsys):
