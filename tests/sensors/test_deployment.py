@@ -155,6 +155,38 @@ def test_handling_turns_the_body_in_place_about_x_then_y():
     assert np.max(np.abs(rate_change - 0.5 * (derivatives[:-1, 10:13] + derivatives[1:, 10:13]))) < 1e-3
 
 
+def test_the_tailrace_spins_down_in_a_current_at_the_exit_velocity():
+    """``tailrace_duration``: the body leaves the field spinning (30 rad/s about its long axis,
+    as after a strike) with no slip. In a uniform current at its exit velocity the water damps the
+    spin, which goes on decaying rather than stopping between two samples (the drift before round
+    30); the current, having no shear, keeps the body at the exit velocity but for the near
+    neutral body's slow rise; and the derivatives are the states' own (the recording's specific
+    force is computed from them)."""
+    from sensorfish.physics.body import Fluid, sensor_fish
+    from sensorfish.physics.rotation import rotation_matrix
+    from sensorfish.sensors.deployment import _tailrace
+
+    rate, duration = 2048.0, 2.0
+    attitude = np.array([0.9, 0.1, 0.3, 0.2]) / np.linalg.norm([0.9, 0.1, 0.3, 0.2])
+    exit_velocity = np.array([3.0, -1.0, 0.5])
+    spin = np.array([30.0, 0.5, -0.4])
+    exit_state = np.concatenate([[1.0, 2.0, -3.0], attitude, rotation_matrix(attitude) @ exit_velocity, spin])
+    time, states, derivatives = _tailrace(exit_state, 5.0, duration, rate, sensor_fish(), Fluid())
+    assert time.shape == (int(duration * rate),) and time[0] == pytest.approx(5.0 + 1.0 / rate, abs=1e-12)
+    assert np.allclose(np.diff(time), 1.0 / rate, rtol=1e-9)
+    long_axis = states[:, 10]
+    assert abs(long_axis[0] - spin[0]) < 1e-3 * spin[0]  # one sample's decay, not a stop
+    assert np.all(np.diff(long_axis) < 0.0) and 0.1 * spin[0] < long_axis[-1] < 0.8 * spin[0]
+    inertial = np.einsum("nji,nj->ni", np.array([rotation_matrix(np.ascontiguousarray(q)) for q in states[:, 3:7]]),
+                         states[:, 7:10])
+    assert np.max(np.abs(inertial - exit_velocity)) < 0.1
+    travelled = states[-1, 0:3] - exit_state[0:3] - exit_velocity * duration
+    assert np.all(np.abs(travelled) < 0.1) and travelled[2] < 0.0  # z down: the body (42.1 g in 42.4 g of water) rises
+    rate_change = np.diff(states[:, 7:13], axis=0) * rate
+    trapezoid = 0.5 * (derivatives[:-1, 7:13] + derivatives[1:, 7:13])
+    assert np.max(np.abs(rate_change - trapezoid)) < 1e-3 * np.max(np.abs(trapezoid))
+
+
 @pytest.mark.parametrize("value", [1.5, -1, "2"])
 def test_handling_turns_must_be_a_whole_number(value):
     from dataclasses import replace
