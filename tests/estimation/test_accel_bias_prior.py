@@ -1,7 +1,8 @@
 """The accelerometer bias's prior mean (``FilterSettings.accel_bias_prior``): a device's
 calibrated offset, given with its turn-on repeatability as ``accel_bias_sd``, starts the filter
 where the bias is; nothing else in the passage resolves it well (benchmarks/RESULTS.md, round 28:
-``kaplan_strikes_saturated`` ends 0.55 m/s^2 off along body z at the zero prior)."""
+``kaplan_strikes_saturated`` ended 0.55 m/s^2 off along body z at the zero prior; 0.29 on the
+recording of round 30)."""
 
 from pathlib import Path
 
@@ -51,8 +52,9 @@ def test_the_calibrated_offset_is_where_the_bias_estimate_starts_and_stays(field
                                     accel_bias_sd=accelerometer.bias_turn_on_sd))
     estimate_zero, sigma_zero = _bias_estimate(zero_prior)
     estimate, sigma = _bias_estimate(calibrated)
-    # measured: 0.648 -> 0.151 m/s^2 from the bias the recording holds, sigma 0.64-0.72 -> 0.27-0.31
-    # (0.382 when the initial alignment did not take the prior off the specific force); the
+    # measured: 0.342 -> 0.130 m/s^2 from the bias the recording holds, sigma 0.36 -> 0.20-0.21
+    # (round 30; on the recording of round 28 0.648 -> 0.151, sigma 0.64-0.72 -> 0.27-0.31, and
+    # 0.382 when the initial alignment did not take the prior off the specific force); the
     # calibrated start is nearer it, and its sigma is honest there
     assert np.linalg.norm(estimate - realised) < 0.5 * np.linalg.norm(estimate_zero - realised)
     assert np.all(np.abs(estimate - realised) < 3.0 * sigma)

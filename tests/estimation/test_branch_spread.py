@@ -101,7 +101,7 @@ def test_the_cli_reports_the_spread_it_folded(tmp_path, capsys):
     assert record["folded"] and record["runs"] == 8 and record["chosen_run"] == 3
     printed = capsys.readouterr().out
     assert "re-run 8 times" in printed and "re-run 3 is the likeliest" in printed
-    # under the episode model of the contact law's error, the likelier of the two (+6.1)
+    # under the episode model of the contact law's error, the likelier of the two (+6.2)
     assert "the contact law's error taken as episode" in printed
     assert "included in trajectory.csv's sigmas" in printed
     # --sensitivity's runs still move it beyond its sigma: said as tuning, not as hidden spread

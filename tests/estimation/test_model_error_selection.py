@@ -46,13 +46,13 @@ def test_the_exact_field_is_found_to_need_less_model_error(kaplan):
     rec, truth = _field_data("kaplan_clean", kaplan)
     scores = _scores(rec)
     assert rec.diagnostics.model_error_selection["chosen_scale"] == 0.0625
-    assert scores[0.0625] > scores[0.25] + 100.0 > scores[1.0] + 200.0  # measured 537, 30 and -777
+    assert scores[0.0625] > scores[0.25] + 100.0 > scores[1.0] + 200.0  # measured 537, 199 and -359 (round 30; 537, 30 and -777 before)
     default = FilterSettings()
     assert rec.settings.model_error_accel_sd == 0.0625 * default.model_error_accel_sd
     assert rec.settings.flow_error_sd == 0.0625 * default.flow_error_sd
     s = rec.smoothed
     inside = consistency(s.time_s, s.position, s.quaternion, s.velocity_body, s.covariance9, truth)
-    # at a quarter: 98.8 % (above the band); measured 95.9 %
+    # at a quarter: 98.8 % (above the band); measured 96.4 % (95.9 % before round 30)
     assert 0.90 <= inside["within_2sigma_all"] <= 0.98
     assert rec.model_only_status != "not run"  # the baselines of the first candidate are kept
 
@@ -61,7 +61,7 @@ def test_a_cfd_error_keeps_the_default_model_error(kaplan):
     rec, _ = _field_data("kaplan_cfd_error", kaplan)
     scores = _scores(rec)
     assert rec.diagnostics.model_error_selection["chosen_scale"] == 1.0
-    assert scores[1.0] > scores[0.25] > scores[0.0625]  # measured -835, -1550 and -13296
+    assert scores[1.0] > scores[0.25] > scores[0.0625]  # measured -419, -1382 and -13370 (round 30; -835, -1550, -13296 before)
 
 
 def test_a_likelier_but_under_noised_quarter_is_not_chosen(kaplan):

@@ -280,8 +280,9 @@ def strike_passage(field_data_passage):
 
 @pytest.mark.parametrize("name", KAPLAN_STRIKES)
 def test_strike_passages_keep_their_attitude(name, strike_passage):
-    """Measured 1.6-4.9 degrees with 0.96-1.00 inside 2 sigma (benchmarks/RESULTS.md, round 24;
-    1.8-7.8 on the recordings before it); without the re-alignment 73-134 degrees (round 10).
+    """Measured 1.6-4.1 degrees with 0.955-0.996 inside 2 sigma (benchmarks/RESULTS.md, round 30;
+    1.6-4.9 on the recordings of round 24, 1.8-7.8 before them); without the re-alignment 73-134
+    degrees (round 10).
 
     The fraction inside 2 sigma is a floor, not a target: over the strike passages of
     ``bench_reconstruct.py --strikes`` it ranges 0.4-1.0 and one passage is one draw."""
@@ -303,8 +304,9 @@ def _position_rmse(rec, truth):
 def test_the_strike_impulse_from_the_contact_law_keeps_the_position(name, without, fraction, strike_passage):
     """The strike's unmeasured velocity change predicted by the tracker's contact law and chosen
     by the hypothesis test (reconstruction._StrikeImpulses) cuts the position error of the
-    impulse left to the process noise: 0.035 / 0.118 m against 0.62 / 3.0 m (benchmarks/RESULTS.md,
-    round 24; 0.016 / 0.157 against 8.5 / 3.0 on the recordings before it). A single strike passage moves by several times with any model change (round 15),
+    impulse left to the process noise: 0.029 / 0.107 m against 0.61 / 2.96 m (benchmarks/RESULTS.md,
+    round 30; 0.035 / 0.118 against 0.62 / 3.0 on the recordings of round 24, 0.016 / 0.157
+    against 8.5 / 3.0 before them). A single strike passage moves by several times with any model change (round 15),
     hence the margins. Under the per-sample model of the law's error: the episode model, the
     likelier on ``kaplan_strikes_saturated`` (round 20), applies none there."""
     rec, truth = strike_passage(name, strike_impulse_errors=("independent",))
@@ -318,8 +320,8 @@ def test_the_strike_impulse_from_the_contact_law_keeps_the_position(name, withou
 @pytest.mark.parametrize("name,bound", (("kaplan_strike", 0.1), ("kaplan_strikes_saturated", 0.25)))
 def test_the_strike_passage_keeps_its_position(name, bound, strike_passage):
     """Smoothed position RMSE through a strike with its predicted impulse, against the issue's
-    0.25 m where the passage is single-draw sensitive: measured 0.035 and 0.118 m (benchmarks/RESULTS.md,
-    round 24; 0.016 and 0.157 m on the recordings before it, the saturated one 1.68 m before round
+    0.25 m where the passage is single-draw sensitive: measured 0.029 and 0.107 m (benchmarks/RESULTS.md,
+    round 30; 0.035 and 0.118 m on the recordings of round 24, 0.016 and 0.157 m before them, the saturated one 1.68 m before round
     22: a single strike passage moves by several times with any model change)."""
     rec, truth = strike_passage(name)
     assert _position_rmse(rec, truth) < bound
@@ -330,8 +332,8 @@ def test_the_long_axis_is_held_through_the_spin(name, strike_passage):
     """While the gyro's long axis is clipped (1.7 s at up to 30 000 deg/s after the strike) the
     spin axis's accelerometer and magnetometer readings, which the spin does not turn, are
     compared with the model. The long axis's pointing error over the spin (from 0.2 s after
-    it starts): measured 2.4 and 1.7 degrees on ``kaplan_strike`` and ``kaplan_strikes_saturated``
-    (benchmarks/RESULTS.md, round 24; 1.35 and 8.8 on the recordings before it, the history of
+    it starts): measured 1.6 and 1.0 degrees on ``kaplan_strike`` and ``kaplan_strikes_saturated``
+    (benchmarks/RESULTS.md, round 30; 2.4 and 1.7 on the recordings of round 24, 1.35 and 8.8 before them, the history of
     both in rounds 10-22); 4.6 and 4.7 without the spin-axis updates (and without the tumble read
     through the gyro's filter, saturation.py), on the recordings before round 24."""
     rec, truth = strike_passage(name)

@@ -63,8 +63,8 @@ def test_kaplan_passage_meets_the_accuracy_targets(name, request):
     assert not rec.diagnostics.diverged
 
 
-@pytest.mark.xfail(strict=True, reason="issue 6: 99.4 % inside 2 sigma since the recordings were made with the "
-                   "continuous gradient (benchmarks/RESULTS.md, round 24; 96.3 % before): the full model error is "
+@pytest.mark.xfail(strict=True, reason="issue 6: 99.5 % inside 2 sigma (benchmarks/RESULTS.md, round 30; 99.4 % "
+                   "since the recordings were made with the continuous gradient, round 24; 96.3 % before): the full model error is "
                    "kept, the half's and the quarter's smoothed disturbance exceeding their sigma")
 def test_cfd_error_passage_is_consistent(cfd_error_passage):
     rec, truth = cfd_error_passage
@@ -74,14 +74,15 @@ def test_cfd_error_passage_is_consistent(cfd_error_passage):
 def test_clean_passage_is_not_under_confident(clean_passage):
     """99.3 % inside 2 sigma at the full model error for any flow_error_sd from 0.005 to 0.07 m/s
     (RESULTS.md, round 7); the likelihood chooses a sixteenth of it here (a quarter, 98.8 %, is
-    above the band; round 24)."""
+    above the band; round 24). Measured 94.7 % (round 30)."""
     rec, truth = clean_passage
     assert rec.diagnostics.model_error_selection["chosen_scale"] == 0.0625
     assert 0.90 <= _metrics(rec.smoothed, truth)["within_2sigma_all"] <= 0.98
 
 
-@pytest.mark.xfail(strict=True, reason="issue 6: measured 0.135 m (0.090 m on the baseline's own span) against a "
-                   "model-only baseline of 0.141 m (benchmarks/RESULTS.md, section Reconstruction, round 24; 0.113 "
+@pytest.mark.xfail(strict=True, reason="issue 6: measured 0.125 m (0.090 m on the baseline's own span) against a "
+                   "model-only baseline of 0.141 m (benchmarks/RESULTS.md, section Reconstruction, round 30; 0.135 "
+                   "in round 24, 0.113 "
                    "against 0.149 m on the recording before it, round 16); the smoother is not a third of it on this "
                    "file")
 def test_cfd_error_passage_beats_the_better_baseline_threefold(cfd_error_passage):
@@ -95,7 +96,7 @@ def test_the_flow_error_is_seen_by_the_accelerometer(cfd_error_passage):
     """A velocity error dV of the field adds (grad V) dV to the flow's acceleration, which the
     probe follows and the accelerometer measures: with it in the model (the field's sample with dV
     added to its velocity) the smoother beats the model-only baseline on the baseline's own span,
-    0.090 m against 0.141 m (round 24; 0.099 against 0.149 m on the recording before it, round 16,
+    0.090 m against 0.141 m (rounds 24 and 30; 0.099 against 0.149 m on the recording before it, round 16,
     and without the term 0.155 m: the flow error moved only the slip)."""
     rec, truth = cfd_error_passage
     valid = np.all(np.isfinite(rec.model_only.position), axis=1)

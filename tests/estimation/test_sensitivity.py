@@ -64,8 +64,9 @@ def test_a_passage_without_strikes_stays_inside_its_own_sigma():
 
 
 def test_a_near_tie_in_the_strike_test_is_shown_as_spread():
-    """Measured: 73 % of epochs moved beyond the position's sigma, the attitude by up to 0.73 deg
-    (round 24; at the quarter model error, before the sixteenth was a candidate, 81 % and 6.0)."""
+    """Measured: 71 % of epochs moved beyond the position's sigma, the attitude by up to 0.59 deg
+    (round 30; 73 % and 0.73 deg on the recording of round 24; at the quarter model error, before
+    the sixteenth was a candidate, 81 % and 6.0)."""
     summary = _spread("kaplan_scrape").summary()
     assert summary["attitude_spread_max_deg"] > 0.4
     assert summary["position_spread_beyond_sigma_fraction"] > 0.5

@@ -6,8 +6,8 @@ first six strike passages of `kaplan_strike` among releases 0-14 (1, 2, 10, 11, 
 miss the blades or leave the domain otherwise), recorded as field_data is (seed 3). The impulses
 are judged alone, without the perturbed re-runs of a discrete choice (``branch_runs=0``: they
 choose among the branches the impulses open, a separate mechanism with its own tests, and cost
-four times the run): measured medians 0.262 m with the impulses and 0.781 m without, better on
-five of six (session 24; with the default eight re-runs 0.128 against 0.781 m, also five).
+four times the run): measured medians 0.209 m with the impulses and 0.704 m without, better on
+five of six (round 30; before the tailrace spun down 0.262 against 0.781 m, also five).
 SENSORFISH_FULL=1 runs releases 0-59 (the strike bench's `kaplan_strike` part: 23 passages,
 measured 0.317 against 0.717 m, better on 18, round 9).
 """

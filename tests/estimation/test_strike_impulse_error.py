@@ -46,8 +46,9 @@ def test_bad_error_models_name_the_setting(value):
 
 def test_the_likelier_model_is_reported_as_it_ran(field_data_passage):
     """``kaplan_scrape`` (blade strikes and a 32 ms scrape along a blade): the episode model's
-    innovations are the likelier (by 6.1) and its reconstruction is reported unchanged; measured:
-    attitude 1.77 -> 1.43 deg, position 0.225 -> 0.027 m, inside 2 sigma 0.992 -> 0.981 (round 24;
+    innovations are the likelier (by 6.2) and its reconstruction is reported unchanged; measured:
+    attitude 1.90 -> 1.63 deg, position 0.213 -> 0.057 m, inside 2 sigma 0.953 -> 0.955 (round 30;
+    1.77 -> 1.43 deg and 0.225 -> 0.027 m on the recording of round 24;
     on the recordings before it ``kaplan_wall_scrape`` showed it, by 8.3)."""
     run, truth = field_data_passage("kaplan_scrape")
     chosen = run(FilterSettings())
