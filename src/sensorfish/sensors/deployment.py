@@ -2,7 +2,7 @@
 
 ``synthesise_deployment`` tracks one body with the batch tracker's single-body path
 (:func:`sensorfish.tracking.track_body`: contact, exposures, turbulence), optionally adds a
-hold in the release pipe before and a drift in the tailrace after (``[deployment]`` table),
+hold in the release pipe before and the tailrace after (``[deployment]`` table),
 and runs the instrument model on the result.
 
 Contact impulses are instantaneous velocity jumps in the tracker. A real impact lasts about a
@@ -291,8 +291,8 @@ def synthesise_deployment(scenario, seed: int = 0, profile=None) -> Deployment:
     gravity = np.asarray(scenario.fluid.gravity, dtype=float)
     derivatives = _spread_impulses(track.time, track.states, track.derivatives, track.contacts, spec.contact_duration)
     rate = 1.0 / float(np.median(np.diff(track.time)))
-    # the tailrace drift continues a device that left through an outlet; one that left the
-    # domain elsewhere (a free surface, a truncated boundary) has no flow to drift in that the
+    # the tailrace continues a device that left through an outlet; one that left the domain
+    # elsewhere (a free surface, a truncated boundary) has no flow to be carried on by that the
     # scenario knows, so its recording ends where the tracking did
     tailrace = spec.tailrace_duration if track.status == "exited" else 0.0
     time, states, derivatives, pressure = _extend(
