@@ -234,10 +234,9 @@ def _tailrace(exit_state, exit_time, duration, rate, body, fluid):
 
 
 def _extend(time, states, derivatives, pressure, pipe_duration, tailrace_duration, rate, gravity, density,
-            handling_turns=0, body=None, fluid=None):
+            handling_turns, body, fluid):
     """Turns by hand and a hold before the release (at the release pressure) and the tailrace after
-    the exit (:func:`_tailrace`; ``body`` and ``fluid`` needed, pressure changing hydrostatically
-    from the exit value)."""
+    the exit (:func:`_tailrace`, pressure changing hydrostatically from the exit value)."""
     parts_t, parts_s, parts_d, parts_p = [], [], [], []
     g = float(np.linalg.norm(gravity))
     if handling_turns > 0:
