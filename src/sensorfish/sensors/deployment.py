@@ -218,7 +218,8 @@ def _tailrace(exit_state, exit_time, duration, rate, body, fluid):
     :func:`sensorfish.dynamics.simulate.simulate`): a probe spun up by a strike goes on spinning
     down in the tailrace. (Stopping it at the exit, as an earlier drift did, put an
     8 rev/s-to-rest step between two samples into the recording.) The current has no shear, so
-    the body's slip at the exit is dropped; it moves on at its exit velocity, less its sinking.
+    the body's slip at the exit is dropped; it moves on at its exit velocity but for its slow
+    sinking or rising (the Sensor Fish, 42.1 g in 42.4 g of water, rises).
     """
     from ..dynamics.simulate import RunSettings, simulate
     from ..fields.analytic import uniform
