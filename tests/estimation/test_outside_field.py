@@ -10,9 +10,8 @@ import numpy as np
 import pytest
 
 from sensorfish.errors import InputError
-from sensorfish.estimation import FilterSettings
+from sensorfish.estimation import FilterSettings, accuracy
 from sensorfish.estimation import navigation as nav
-from sensorfish.estimation.metrics import trajectory_errors
 
 
 @pytest.mark.parametrize("impact, outside, expected", [(False, False, nav.PAR_Q_D), (False, True, nav.PAR_Q_D_OUTSIDE),
@@ -52,8 +51,8 @@ def test_a_spinning_tailrace_keeps_its_attitude(field_data_passage):
         rec = run(FilterSettings(outside_accel_sd=level, branch_runs=0, strike_impulse_errors=("episode",),
                                  model_error_scales=(0.25,)))
         s = rec.smoothed
-        mask, _, _, attitude_error, _ = trajectory_errors(s.time_s, s.position, s.quaternion, None, truth)
-        after_exit = s.time_s[mask] > truth.time_s[-1] - 1.0  # the scenario's tailrace_duration
-        tailrace[level] = np.degrees(np.sqrt(np.mean(np.sum(attitude_error[after_exit] ** 2, axis=1))))
+        after_exit = s.time_s > truth.time_s[-1] - 1.0  # the scenario's tailrace_duration
+        tailrace[level] = accuracy(s.time_s[after_exit], s.position[after_exit], s.quaternion[after_exit], None,
+                                   truth)["attitude_rmse_deg"]
     assert tailrace[0.25] < 2.5
     assert tailrace[0.25] < 0.7 * tailrace[4.0]

@@ -162,6 +162,7 @@ def test_the_tailrace_spins_down_in_a_current_at_the_exit_velocity():
     30); the current, having no shear, keeps the body at the exit velocity but for the near
     neutral body's slow rise; and the derivatives are the states' own (the recording's specific
     force is computed from them)."""
+    from sensorfish.estimation.metrics import inertial_velocity
     from sensorfish.physics.body import Fluid, sensor_fish
     from sensorfish.physics.rotation import rotation_matrix
     from sensorfish.sensors.deployment import _tailrace
@@ -177,8 +178,7 @@ def test_the_tailrace_spins_down_in_a_current_at_the_exit_velocity():
     long_axis = states[:, 10]
     assert abs(long_axis[0] - spin[0]) < 1e-3 * spin[0]  # one sample's decay, not a stop
     assert np.all(np.diff(long_axis) < 0.0) and 0.1 * spin[0] < long_axis[-1] < 0.8 * spin[0]
-    inertial = np.einsum("nji,nj->ni", np.array([rotation_matrix(np.ascontiguousarray(q)) for q in states[:, 3:7]]),
-                         states[:, 7:10])
+    inertial = inertial_velocity(states[:, 3:7], states[:, 7:10])
     assert np.max(np.abs(inertial - exit_velocity)) < 0.1
     travelled = states[-1, 0:3] - exit_state[0:3] - exit_velocity * duration
     assert np.all(np.abs(travelled) < 0.1) and travelled[2] < 0.0  # z down: the body (42.1 g in 42.4 g of water) rises

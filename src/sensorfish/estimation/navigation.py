@@ -789,7 +789,6 @@ def run_filter(time, accel, gyro, gyro_measured, pressure, mag, valid_acc, valid
     linearise_model(time[s0], nom, omega_a, body, field, lever_a, Jp, Ju, Jh, state13, deriv, flow)
     outside_offset = np.nan
     block_outside = False
-    block_ok = 0
     fix_next = 0
     while fix_next < fix_epoch.shape[0] and fix_epoch[fix_next] < 1:
         fix_next += 1
@@ -852,7 +851,7 @@ def run_filter(time, accel, gyro, gyro_measured, pressure, mag, valid_acc, valid
             P = Phi_sub @ P @ Phi_sub.T + Qd
             symmetrise(P)
             Phi_epoch = Phi_sub @ Phi_epoch
-            block_ok = 0
+            n_ok_before_block = n_ok
             for i in range(j0, j1):
                 dt = time[i + 1] - time[i]
                 # the sample's attitude, which nothing before its rotation step below changes
@@ -867,7 +866,6 @@ def run_filter(time, accel, gyro, gyro_measured, pressure, mag, valid_acc, valid
                 status = model_rates(time[i], nom, omega_a, body, field, state13, deriv, flow, pdot1, udot1)
                 if status == STATUS_OK:
                     n_ok += 1
-                    block_ok += 1
                 # predictions for the measurements of sample i (Heun's first stage state)
                 if valid_acc[i] or spin_axis_acc[i] >= 0:
                     specific_force(nom, omega_a, udot1, lever_a, gravity, f_pred)
@@ -939,7 +937,7 @@ def run_filter(time, accel, gyro, gyro_measured, pressure, mag, valid_acc, valid
                 omega_a[c] = block_rates[j1 - j0, c]
             linearise_model(time[j1], nom, omega_a, body, field, lever_a, Jp, Ju, Jh, state13, deriv,
                                          flow)
-            block_outside = block_ok == 0
+            block_outside = n_ok == n_ok_before_block  # no sample of the block was in the field
         P_prior[k + 1] = P
         nom_prior[k + 1] = nom
         Phi[k] = Phi_epoch
