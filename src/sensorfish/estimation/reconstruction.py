@@ -1182,13 +1182,20 @@ def _bandwidth(recording, profile, sensor):
     return float(recording.metadata.get(f"{sensor}_bandwidth_hz", getattr(profile, sensor).bandwidth_hz))
 
 
+def _gauss_markov_intensity(sd: float, time_s: float) -> float:
+    """White-noise intensity ``2 sd^2 / tau`` that drives a first-order Gauss-Markov process
+    ``x' = -x / tau + w`` to the steady-state standard deviation ``sd`` (its stationary variance is
+    ``q tau / 2``; docs/reconstruction.md, "Settings")."""
+    return 2.0 * sd**2 / time_s
+
+
 def _parameters(settings: FilterSettings, inst: _Instrument, field, use_mag: bool, mag_delay_s: float) -> np.ndarray:
     par = np.zeros(nav.PAR_SIZE)
     tau = settings.model_error_time_s
     par[nav.PAR_TAU_D] = tau
-    par[nav.PAR_Q_D] = 2.0 * settings.model_error_accel_sd**2 / tau
-    par[nav.PAR_Q_D_IMPACT] = 2.0 * settings.impact_accel_sd**2 / tau
-    par[nav.PAR_Q_D_OUTSIDE] = 2.0 * settings.outside_accel_sd**2 / tau
+    par[nav.PAR_Q_D] = _gauss_markov_intensity(settings.model_error_accel_sd, tau)
+    par[nav.PAR_Q_D_IMPACT] = _gauss_markov_intensity(settings.impact_accel_sd, tau)
+    par[nav.PAR_Q_D_OUTSIDE] = _gauss_markov_intensity(settings.outside_accel_sd, tau)
     par[nav.PAR_Q_GYRO] = 0.5 * inst.gyro_n**2
     par[nav.PAR_IMPACT_GYRO] = settings.impact_gyro_inflation
     par[nav.PAR_Q_BA] = settings.accel_bias_walk**2
@@ -1200,7 +1207,7 @@ def _parameters(settings: FilterSettings, inst: _Instrument, field, use_mag: boo
     par[nav.PAR_Q_POS] = 1e-8
     par[nav.PAR_Q_VEL] = settings.velocity_noise_psd
     par[nav.PAR_TAU_V] = settings.flow_error_time_s
-    par[nav.PAR_Q_V] = 2.0 * settings.flow_error_sd**2 / settings.flow_error_time_s
+    par[nav.PAR_Q_V] = _gauss_markov_intensity(settings.flow_error_sd, settings.flow_error_time_s)
     par[nav.PAR_ACC_N2] = inst.acc_n**2
     par[nav.PAR_ACC_LSB_VAR] = inst.acc_lsb**2 / 12.0
     par[nav.PAR_ACC_FLOOR_VAR] = settings.accel_floor_sd**2
